@@ -1,0 +1,1 @@
+"""quad_env: Gymnasium environments for the AE352 quadrotor digital twin."""

@@ -1,0 +1,209 @@
+"""Python entry points to the compiled dynamics: validation, broadcasting, dispatch."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..vehicles import VehicleParams
+from . import kernels
+from .layout import (INTEGRATORS, P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_IXX, P_KM, P_KT,
+                     P_MASS, P_TAU, P_WMAX, PARAM_DIM, STATE_DIM)
+
+#: Above this many vehicles the kernels run on all cores (numba prange); below, threading
+#: overhead costs more than it saves (measured: benchmarks/bench_dynamics.py).
+PARALLEL_MIN_VEHICLES = 256
+
+
+def pack_params(params: VehicleParams | Sequence[VehicleParams] | np.ndarray) -> np.ndarray:
+    """VehicleParams (one, or one per vehicle) -> (N, PARAM_DIM) float64 array for the kernels."""
+    if isinstance(params, np.ndarray):
+        arr = np.ascontiguousarray(np.atleast_2d(params), dtype=np.float64)
+        if arr.shape[1] != PARAM_DIM:
+            raise ValueError(f"packed params must have {PARAM_DIM} columns, got shape {arr.shape}")
+        return arr
+    items = [params] if isinstance(params, VehicleParams) else list(params)
+    arr = np.zeros((len(items), PARAM_DIM))
+    for row, v in zip(arr, items, strict=True):
+        if not isinstance(v, VehicleParams):
+            raise TypeError(f"expected VehicleParams, got {type(v).__name__}")
+        row[P_MASS] = v.mass
+        row[P_IXX:P_IXX + 3] = v.inertia
+        row[P_ARM] = v.arm_length
+        row[P_KT] = v.k_thrust
+        row[P_KM] = v.k_moment
+        row[P_WMAX] = v.omega_max
+        row[P_TAU] = v.motor_tau
+        row[P_G] = v.gravity
+        row[P_DRAG_LIN:P_DRAG_LIN + 3] = v.drag_linear
+        row[P_DRAG_QUAD:P_DRAG_QUAD + 3] = v.drag_quadratic
+    return arr
+
+
+def _check_state(state: np.ndarray) -> np.ndarray:
+    s = np.array(state, dtype=np.float64, copy=True, order="C")
+    if s.ndim == 1:
+        s = s[None]
+    if s.ndim != 2 or s.shape[1] != STATE_DIM:
+        raise ValueError(f"state must have shape (N, {STATE_DIM}), got {np.shape(state)}")
+    if not np.all(np.isfinite(s)):
+        bad = np.argwhere(~np.isfinite(s))[0]
+        raise ValueError(f"state must be finite; state[{bad[0]}, {bad[1]}] = {s[tuple(bad)]}")
+    qn = np.linalg.norm(s[:, 6:10], axis=1)
+    if np.any(np.abs(qn - 1.0) > 1e-6):
+        i = int(np.argmax(np.abs(qn - 1.0)))
+        raise ValueError(f"state[{i}, 6:10] must be a unit quaternion (wxyz), norm is {qn[i]}")
+    return s
+
+
+def _check_cmds(cmds: np.ndarray, n: int, ndim: int) -> np.ndarray:
+    c = np.ascontiguousarray(cmds, dtype=np.float64)
+    want = "(T, N, 4)" if ndim == 3 else "(N, 4)"
+    if c.ndim != ndim or c.shape[-1] != 4 or c.shape[-2] != n:
+        raise ValueError(f"rotor commands must have shape {want} with N = {n}, got {c.shape}")
+    if not np.all(np.isfinite(c)):
+        bad = tuple(np.argwhere(~np.isfinite(c))[0])
+        raise ValueError(f"rotor commands must be finite [rad/s]; rotor_cmds{list(bad)} = {c[bad]}")
+    return c
+
+
+def _check_ext(ext, name: str, steps: int | None, n: int) -> np.ndarray:
+    """Broadcastable external input -> (Te, Ne, 3) (rollout) or (Ne, 3) (step)."""
+    a = np.zeros(3) if ext is None else np.asarray(ext, dtype=np.float64)
+    if not np.all(np.isfinite(a)):
+        raise ValueError(f"{name} must be finite, got {a}")
+    if a.shape[-1:] != (3,) or a.ndim > (3 if steps is not None else 2):
+        raise ValueError(f"{name} must end in an axis of 3 (x, y, z), got shape {a.shape}")
+    if steps is None:
+        a = a.reshape((-1, 3)) if a.ndim == 2 else a[None]
+        if a.shape[0] not in (1, n):
+            raise ValueError(f"{name} must have shape (3,) or (N={n}, 3), got {a.shape}")
+        return np.ascontiguousarray(a)
+    while a.ndim < 3:
+        a = a[None]
+    if a.shape[0] not in (1, steps) or a.shape[1] not in (1, n):
+        raise ValueError(f"{name} must broadcast to (T={steps}, N={n}, 3), got {a.shape}")
+    return np.ascontiguousarray(a)
+
+
+def _check_scalars(dt: float, substeps: int, integrator: str) -> int:
+    if not (np.isfinite(dt) and dt > 0):
+        raise ValueError(f"dt must be a finite positive time step [s], got {dt!r}")
+    if int(substeps) != substeps or substeps < 1:
+        raise ValueError(f"substeps must be a positive integer, got {substeps!r}")
+    if integrator not in INTEGRATORS:
+        raise ValueError(f"unknown integrator {integrator!r}; expected one of {list(INTEGRATORS)}")
+    return INTEGRATORS[integrator]
+
+
+def _check_params(params, n: int) -> np.ndarray:
+    p = pack_params(params)
+    if p.shape[0] not in (1, n):
+        raise ValueError(f"need one parameter set or one per vehicle (N={n}), got {p.shape[0]}")
+    return p
+
+
+@dataclass(frozen=True)
+class Trajectory:
+    """Result of `simulate`.
+
+    Attributes:
+        states: (T + 1, N, 17) states, the first being the initial state.
+        touchdown_speed: (T, N) vertical speed [m/s] at a touchdown during step t, NaN if none.
+    """
+
+    states: np.ndarray
+    touchdown_speed: np.ndarray
+
+
+def simulate(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", drag=False,
+             ground=False, ext_force_w=None, ext_torque_w=None) -> Trajectory:
+    """Integrate N vehicles for T control steps of constant rotor commands.
+
+    Args:
+        params: VehicleParams, a sequence of N of them, or a packed (N, PARAM_DIM) array.
+        state0: (N, 17) initial states (layout in `quad_env.dynamics.layout`).
+        rotor_cmds: (T, N, 4) commanded rotor speeds [rad/s], held over each step and clipped
+            to [0, omega_max]; the motors follow them with their first-order lag.
+        dt: control step [s].
+        substeps: integration substeps per control step.
+        integrator: "rk4" (default), "report" (the AE352 report's x += v dt + a dt^2/2,
+            v += a dt) or "euler".
+        drag: apply the vehicle's linear and quadratic body drag (default off, as the report).
+        ground: the plane z = 0 supports the vehicle (default off: free flight).
+        ext_force_w: external force, world frame [N], broadcastable to (T, N, 3).
+        ext_torque_w: external torque, world frame [N m], broadcastable to (T, N, 3).
+
+    Returns:
+        Trajectory with the (T + 1, N, 17) states and (T, N) touchdown speeds.
+    """
+    s0 = _check_state(state0)
+    n = s0.shape[0]
+    cmds = _check_cmds(rotor_cmds, n, 3)
+    steps = cmds.shape[0]
+    integ = _check_scalars(dt, substeps, integrator)
+    p = _check_params(params, n)
+    fe = _check_ext(ext_force_w, "ext_force_w", steps, n)
+    te = _check_ext(ext_torque_w, "ext_torque_w", steps, n)
+    out = np.empty((steps + 1, n, STATE_DIM))
+    out[0] = s0
+    touch = np.empty((steps, n))
+    kernel = kernels.run_parallel if n >= PARALLEL_MIN_VEHICLES else kernels.run_serial
+    kernel(p, s0, cmds, fe, te, float(dt), int(substeps), integ, int(bool(drag)),
+           int(bool(ground)), out, touch)
+    return Trajectory(out, touch)
+
+
+def rollout(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", **effects):
+    """The (T + 1, N, 17) trajectory of `simulate` (same arguments and effect options)."""
+    return simulate(params, state0, rotor_cmds, dt, substeps=substeps, integrator=integrator,
+                    **effects).states
+
+
+class Stepper:
+    """Advance a batch of states in place, one control step per call (the env's hot path).
+
+    Validation happens once at construction; `step` checks only the commands' finiteness.
+    """
+
+    def __init__(self, params, n: int, dt: float, *, substeps: int = 1, integrator: str = "rk4",
+                 drag: bool = False, ground: bool = False):
+        self.integ = _check_scalars(dt, substeps, integrator)
+        self.params = _check_params(params, n)
+        self.n, self.dt, self.substeps = n, float(dt), int(substeps)
+        self.drag, self.ground = int(bool(drag)), int(bool(ground))
+        self.touchdown = np.full((1, n), np.nan)
+        self._zero = np.zeros((1, 1, 3))
+        self._no_record = np.empty((0, n, STATE_DIM))
+        self._kernel = kernels.run_parallel if n >= PARALLEL_MIN_VEHICLES else kernels.run_serial
+
+    def set_params(self, params) -> None:
+        """Replace the parameters (one set, or one per vehicle)."""
+        self.params = _check_params(params, self.n)
+
+    def step(self, state: np.ndarray, rotor_cmds: np.ndarray, ext_force_w=None,
+             ext_torque_w=None) -> np.ndarray:
+        """Advance `state` (N, 17, float64, C-contiguous) in place; return touchdown speeds (N,).
+
+        rotor_cmds: (N, 4) [rad/s]. ext_force_w / ext_torque_w: (N, 3) or (1, 3) world frame.
+        """
+        fe = self._zero if ext_force_w is None else ext_force_w[None]
+        te = self._zero if ext_torque_w is None else ext_torque_w[None]
+        self._kernel(self.params, state, rotor_cmds[None], fe, te, self.dt, self.substeps,
+                     self.integ, self.drag, self.ground, self._no_record, self.touchdown)
+        return self.touchdown[0]
+
+
+def derivative(params, state, rotor_cmds, *, drag=False, ext_force_w=None, ext_torque_w=None):
+    """(N, 17) time derivative of `state` under `rotor_cmds` (N, 4) [rad/s] (free flight)."""
+    s = _check_state(state)
+    n = s.shape[0]
+    cmds = _check_cmds(rotor_cmds, n, 2)
+    out = np.empty_like(s)
+    kernels.derivative_batch(_check_params(params, n), s, cmds,
+                             _check_ext(ext_force_w, "ext_force_w", None, n),
+                             _check_ext(ext_torque_w, "ext_torque_w", None, n), int(bool(drag)),
+                             out)
+    return out
