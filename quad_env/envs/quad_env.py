@@ -1,0 +1,215 @@
+"""Gymnasium environments: `QuadEnv` (single) and `QuadVectorEnv` (natively batched)."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.utils import seeding
+from gymnasium.vector.utils import batch_space
+
+from .core import REWARD_KEYS, QuadCore
+
+ENV_DOC = """
+    ## Description
+    The AE352 quadrotor (`quad_env.vehicles`, default preset `ae352`) flies one of the report's
+    three performance goals, controlled only through its four rotor speeds. Physics:
+    `docs/physics.md`; task definitions and success: `quad_env/tasks/tasks.py`.
+
+    ## Action Space
+    `Box(-1, 1, (4,), float32)`: commanded speed of rotors 1..4 (rotor i at azimuth i x 90 deg
+    from body +x; 1 and 3 clockwise). Map (continuous, monotonic, piecewise linear):
+    a = -1 -> 0 rad/s, a = 0 -> hover speed (383.1 rad/s for ae352), a = +1 -> omega_max
+    (733.0 rad/s). Motors follow with a first-order lag (50 ms for ae352). With
+    `action_type="rotor_speed"` the action is the command in rad/s, `Box(0, omega_max)`.
+    Out-of-range values act as the bound; NaN, inf or a wrong shape raise ValueError.
+
+    ## Observation Space
+    `Box(float32)` with finite bounds (values are clipped into them); errors are
+    vehicle minus reference:
+
+    | index | observation | unit |
+    |---|---|---|
+    | 0:3 | position error, world | m |
+    | 3:6 | velocity, world | m/s |
+    | 6:9 | velocity error, world | m/s |
+    | 9:18 | rotation matrix body to world, row-major | - |
+    | 18:21 | body angular rates | rad/s |
+    | 21:25 | rotor speeds, 2 w / omega_max - 1 | - |
+    | 25:27 | sin, cos of the yaw error | - |
+    | Circle, Maneuver: 27:39 | reference position minus position, reference velocity minus velocity, at t + 0.5 s and t + 1.0 s | m, m/s |
+    | Maneuver: 39:50 | phase one-hot (11 phases) | - |
+    | Maneuver: 50:53 | end point of the current phase minus position | m |
+    | Maneuver: 53:55 | sin, cos of the end yaw minus yaw | - |
+
+    Hover: 27 values; Circle: 39; Maneuver: 55.
+
+    ## Rewards
+    reward = position + velocity + heading + alive + rates + effort + terminal, each in
+    `info["reward_<name>"]`:
+    position = exp(-|e_p| / 0.25 m), velocity = 0.3 exp(-|e_v| / 0.5 m/s),
+    heading = 0.2 (1 + cos e_yaw) / 2, alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
+    effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash;
+    Maneuver: on landing + q x 1.7 x (remaining steps to 60 s), q = exp(-max(v_td - 0.01, 0) /
+    0.05) exp(-d_pad / 0.2), so that landing softly is worth as much as flying on. Every
+    non-terminal step is worth at least 0.1, so crashing early never pays.
+
+    ## Starting State
+    Hover: at rest at (0, 0, 1), yaw 0, rotors at hover speed. Circle: at rest at (2, 0, 1)
+    facing +y. Maneuver: at rest on the ground at the origin, rotors stopped. With
+    `start_spread` s > 0 (profile `perturbed`: 1) airborne starts are offset uniformly by
+    +/-0.2 s m in position, +/-0.2 s m/s in velocity, +/-10 s deg roll and pitch, +/-15 s deg
+    yaw, +/-0.3 s rad/s body rates. `random_start_time=True` starts at a uniformly drawn time
+    of the reference (training curriculum for the Maneuver).
+
+    ## Episode End
+    Terminated: crash (ground contact for Hover and Circle; Maneuver: touchdown faster than
+    0.5 m/s or tilted beyond 30 deg), tilt beyond 60 deg, leaving the flight volume
+    (Hover/Circle |x|, |y| <= 6 m; Maneuver -3 .. 8 m; z <= 5 m), non-finite state; Maneuver:
+    landed (touchdown after climbing above 0.2 m). Truncated: the registered time limit at
+    50 Hz: Hover 6000 steps (120 s), Circle 3250 (65 s), Maneuver 3000 (60 s); pass
+    `max_episode_steps` to `gymnasium.make` to change it (also when changing `control_hz`).
+    Every step's info carries the running episode summary, `info["is_success"]` (success if
+    the episode ended now) and pos_rmse, max_pos_err, max_heading_err_deg, energy_wh,
+    battery_fraction, has_touchdown, touchdown_speed_final, episode_return, episode_steps: read
+    it at the
+    step that ends the episode (the vector env adds them only for the finished sub-envs).
+
+    ## Arguments
+    | argument | default | meaning |
+    |---|---|---|
+    | vehicle | "ae352" | preset name (`quad_env.vehicles.names()`) |
+    | profile | "nominal" | "nominal" or "perturbed" (`quad_env.envs.profiles`) |
+    | profile_overrides | None | dict of Profile fields to change, e.g. {"wind_mean_n": 0.3} |
+    | control_hz | 50 | control rate [Hz] |
+    | substeps | 2 | RK4 substeps per control step |
+    | integrator | "rk4" | "rk4", "report" or "euler" |
+    | action_type | "normalized" | or "rotor_speed" (rad/s) |
+    | start_spread | profile's | scale of the random start offsets |
+    | random_start_time | False | start at a random time of the reference |
+
+    ## Version History
+    - v0: initial release.
+"""
+
+
+class QuadEnv(gym.Env):
+    __doc__ = "A quadrotor task driven by rotor speeds (single environment).\n" + ENV_DOC
+
+    metadata = {"render_modes": [], "render_fps": 50}
+
+    def __init__(self, task: str = "hover", render_mode=None, **kwargs):
+        if render_mode is not None:
+            raise ValueError(f"render_mode {render_mode!r} is not supported; record episodes "
+                             "with quad_env's rerun wrapper instead")
+        self.task_name = task
+        self.kwargs = dict(kwargs)
+        self.core = QuadCore(task, 1, **kwargs)
+        lo, hi = self.core.action_bounds()
+        self.action_space = gym.spaces.Box(np.float32(lo), np.float32(hi), (4,), np.float32)
+        low = self.core.obs_low()
+        self.observation_space = gym.spaces.Box(low, -low, dtype=np.float32)
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.core.dt))}
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        if seed is not None or not hasattr(self, "_seeded"):
+            self.core.rngs = [self.np_random]
+            self.core.noise_idx[:] = self.core.noise.shape[1]
+            self._seeded = True
+        mask = np.ones(1, dtype=bool)
+        self.core.reset(mask)
+        obs = self.core.observe_now(mask)[0]
+        return obs, {"t": float(self.core.t[0])}
+
+    def step(self, action):
+        obs, reward, terminated, info = self.core.step(action)
+        out = {k: (v[0].item() if isinstance(v[0], np.generic) else v[0]) for k, v in info.items()}
+        # The running episode summary rides along every step: the env cannot see the TimeLimit
+        # around it, so whichever step ends the episode carries is_success and the metrics.
+        out.update(self.episode_summary(bool(terminated[0])))
+        return obs[0], float(reward[0]), bool(terminated[0]), False, out
+
+    def episode_summary(self, terminated: bool) -> dict:
+        """The episode summary as if the episode ended now (step adds it to every info)."""
+        summ = self.core.episode_summary(np.array([terminated]))
+        return {k: v[0].item() for k, v in summ.items()}
+
+    @property
+    def reward_keys(self):
+        return REWARD_KEYS
+
+
+class QuadVectorEnv(VectorEnv):
+    __doc__ = ("N quadrotors in one batched simulation (native gymnasium VectorEnv, same-step "
+               "autoreset).\n\n    Sub-env i seeded `seed + i` equals a single `QuadEnv` seeded "
+               "`seed + i`. infos are dicts of arrays with `_key` masks; a finished sub-env's "
+               "last observation is in infos['final_obs'] (mask '_final_obs') and its episode "
+               "summary (is_success, metrics) in the same step's infos.\n" + ENV_DOC)
+
+    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+
+    def __init__(self, task: str = "hover", num_envs: int = 1, max_episode_steps: int | None = None,
+                 render_mode=None, **kwargs):
+        if render_mode is not None:
+            raise ValueError(f"render_mode {render_mode!r} is not supported")
+        if int(num_envs) < 1:
+            raise ValueError(f"num_envs must be >= 1, got {num_envs!r}")
+        self.num_envs = int(num_envs)
+        self.task_name = task
+        self.kwargs = dict(kwargs)
+        self.core = QuadCore(task, self.num_envs, **kwargs)
+        self.max_episode_steps = max_episode_steps
+        lo, hi = self.core.action_bounds()
+        self.single_action_space = gym.spaces.Box(np.float32(lo), np.float32(hi), (4,),
+                                                  np.float32)
+        low = self.core.obs_low()
+        self.single_observation_space = gym.spaces.Box(low, -low, dtype=np.float32)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self._seeded = False
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None or not self._seeded:
+            if isinstance(seed, int | np.integer) or seed is None:
+                seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
+            else:
+                seeds = list(seed)
+                if len(seeds) != self.num_envs:
+                    raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
+            self.core.rngs = [seeding.np_random(s)[0] for s in seeds]
+            self.core.noise_idx[:] = self.core.noise.shape[1]
+            self._seeded = True
+        mask = np.ones(self.num_envs, dtype=bool)
+        self.core.reset(mask)
+        return self.core.observe_now(mask), {"t": self.core.t.copy(),
+                                             "_t": np.ones(self.num_envs, dtype=bool)}
+
+    def step(self, actions):
+        core = self.core
+        obs, reward, terminated, info = core.step(actions)
+        if self.max_episode_steps is not None:
+            truncated = (core.steps >= self.max_episode_steps) & ~terminated
+        else:
+            truncated = np.zeros(self.num_envs, dtype=bool)
+        done = terminated | truncated
+        infos = {k: v for k, v in info.items()}
+        if np.any(done):
+            summary = core.episode_summary(terminated)
+            for k, v in summary.items():
+                infos[k] = v
+                infos["_" + k] = done.copy()
+            final = np.empty(self.num_envs, dtype=object)
+            for i in np.flatnonzero(done):
+                final[i] = obs[i].copy()
+            infos["final_obs"] = final
+            infos["_final_obs"] = done.copy()
+            core.reset(done)
+            obs = obs.copy()
+            obs[done] = core.observe_now(done)[done]
+        for k in info:
+            infos["_" + k] = np.ones(self.num_envs, dtype=bool)
+        return obs, reward.astype(np.float64), terminated, truncated, infos
+
+    def close_extras(self, **kwargs):
+        pass

@@ -1,0 +1,220 @@
+"""Task references as functions of time with analytic derivatives (position to snap, yaw to its
+second derivative). One definition serves the envs (errors, observations, success) and the
+analytic baselines (feed-forward by differential flatness).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+
+@dataclass
+class RefSample:
+    """Reference at times t (N,): pos/vel/acc/jerk/snap (N, 3) world [m, m/s, ...], yaw (N,)
+    [rad] with yaw_rate, yaw_acc, and the phase index (N,) int."""
+
+    pos: np.ndarray
+    vel: np.ndarray
+    acc: np.ndarray
+    jerk: np.ndarray
+    snap: np.ndarray
+    yaw: np.ndarray
+    yaw_rate: np.ndarray
+    yaw_acc: np.ndarray
+    phase: np.ndarray
+
+
+class Reference:
+    """Base: `sample(t)` for an array of times [s]."""
+
+    phase_names: tuple[str, ...] = ("track",)
+    duration: float = np.inf  # time after which the reference is constant [s]
+
+    def sample(self, t: np.ndarray) -> RefSample:
+        raise NotImplementedError
+
+
+class SetPoint(Reference):
+    """A constant position and yaw."""
+
+    phase_names = ("hover",)
+
+    def __init__(self, pos=(0.0, 0.0, 1.0), yaw: float = 0.0):
+        self.pos = np.asarray(pos, dtype=np.float64)
+        self.yaw = float(yaw)
+        self.duration = 0.0
+
+    def sample(self, t):
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        n = t.shape[0]
+        z3 = np.zeros((n, 3))
+        return RefSample(np.broadcast_to(self.pos, (n, 3)).copy(), z3, z3.copy(), z3.copy(),
+                         z3.copy(), np.full(n, self.yaw), np.zeros(n), np.zeros(n),
+                         np.zeros(n, dtype=np.int64))
+
+
+def smoothstep5(tau: np.ndarray, order: int) -> np.ndarray:
+    """Quintic 10 tau^3 - 15 tau^4 + 6 tau^5 on [0, 1] (0 before, 1 after) and its derivatives
+    with respect to tau (order 0..4)."""
+    x = np.clip(tau, 0.0, 1.0)
+    inside = (tau > 0.0) & (tau < 1.0)
+    if order == 0:
+        return 10 * x**3 - 15 * x**4 + 6 * x**5
+    vals = {1: 30 * x**2 - 60 * x**3 + 30 * x**4, 2: 60 * x - 180 * x**2 + 120 * x**3,
+            3: 60 - 360 * x + 360 * x**2, 4: -360 + 720 * x}[order]
+    return np.where(inside, vals, 0.0)
+
+
+class Circle(Reference):
+    """Counter-clockwise circle seen from above, nose along the path (yaw = angle + 90 deg).
+
+    Starts at rest at (centre + (R, 0), z) facing +y; the speed rises smoothly (quintic in
+    speed, so acceleration and jerk are continuous) to `speed` over `lead_in` seconds.
+    """
+
+    phase_names = ("lead_in", "circle")
+
+    def __init__(self, radius=2.0, speed=0.5, altitude=1.0, centre=(0.0, 0.0), lead_in=5.0):
+        self.radius, self.speed, self.altitude = float(radius), float(speed), float(altitude)
+        self.centre = np.asarray(centre, dtype=np.float64)
+        self.lead_in = float(lead_in)
+        self.duration = np.inf
+
+    def angle_derivs(self, t):
+        """theta and its first four time derivatives."""
+        v0, r, tl = self.speed, self.radius, self.lead_in
+        tau = t / tl
+        x = np.clip(tau, 0.0, 1.0)
+        integral = 2.5 * x**4 - 3 * x**5 + x**6  # int_0^tau smoothstep5
+        th0 = np.where(tau < 1.0, v0 * tl / r * integral, v0 / r * (0.5 * tl + t - tl))
+        th1 = v0 / r * smoothstep5(tau, 0)
+        th2 = v0 / (r * tl) * smoothstep5(tau, 1)
+        th3 = v0 / (r * tl**2) * smoothstep5(tau, 2)
+        th4 = v0 / (r * tl**3) * smoothstep5(tau, 3)
+        return th0, th1, th2, th3, th4
+
+    def sample(self, t):
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        th, t1, t2, t3, t4 = self.angle_derivs(t)
+        c, s, r = np.cos(th), np.sin(th), self.radius
+        n = t.shape[0]
+        zero = np.zeros(n)
+
+        def vec(x, y):
+            return np.stack([r * x, r * y, zero], axis=1)
+
+        pos = vec(c, s) + np.array([self.centre[0], self.centre[1], self.altitude])
+        vel = vec(-s * t1, c * t1)
+        acc = vec(-c * t1**2 - s * t2, -s * t1**2 + c * t2)
+        jerk = vec(s * t1**3 - 3 * c * t1 * t2 - s * t3, -c * t1**3 - 3 * s * t1 * t2 + c * t3)
+        snap = vec(c * t1**4 + 6 * s * t1**2 * t2 - 3 * c * t2**2 - 4 * c * t1 * t3 - s * t4,
+                   s * t1**4 - 6 * c * t1**2 * t2 - 3 * s * t2**2 - 4 * s * t1 * t3 + c * t4)
+        phase = (t >= self.lead_in).astype(np.int64)
+        return RefSample(pos, vel, acc, jerk, snap, th + 0.5 * np.pi, t1, t2, phase)
+
+
+@dataclass(frozen=True)
+class Segment:
+    """A smooth move from p0/yaw0 to p1/yaw1 over `duration` [s], or a hold when they are equal.
+
+    Each coordinate is a degree-7 polynomial with zero acceleration and jerk at both ends, so
+    acceleration and jerk (hence attitude and body rates) are continuous across segments; the
+    vertical speed is v0z at the start and v1z at the end (zero but for the landing flare).
+    """
+
+    name: str
+    p0: tuple[float, float, float]
+    p1: tuple[float, float, float]
+    yaw0: float
+    yaw1: float
+    duration: float
+    v0z: float = 0.0
+    v1z: float = 0.0
+
+
+DEGREE = 7
+
+
+def _septic_coeffs(x0, x1, v0, v1, duration):
+    """c0..c7 of x(t): x(0) = x0, v(0) = v0, x(T) = x1, v(T) = v1, a = j = 0 at both ends."""
+    t = duration
+    rows, rhs = [], [x1 - x0 - v0 * t, v1 - v0, 0.0, 0.0]
+    for order in range(4):
+        rows.append([np.prod(np.arange(j - order + 1, j + 1)) * t ** (j - order)
+                     for j in range(4, DEGREE + 1)])
+    c4567 = np.linalg.solve(np.array(rows, dtype=float), np.array(rhs))
+    return np.array([x0, v0, 0.0, 0.0, *c4567])
+
+
+class PiecewisePolynomial(Reference):
+    """Consecutive `Segment`s; constant after the last one (a landing keeps descending at its
+    final vertical speed so that a late vehicle is still pressed gently onto the pad)."""
+
+    def __init__(self, segments: list[Segment]):
+        self.segments = segments
+        self.phase_names = tuple(s.name for s in segments)
+        self.starts = np.concatenate([[0.0], np.cumsum([s.duration for s in segments])])
+        self.duration = float(self.starts[-1])
+        # coeffs[k] is (4, DEGREE + 1): x, y, z, yaw polynomials of segment k in local time
+        self.coeffs = np.array([
+            [_septic_coeffs(s.p0[i], s.p1[i], s.v0z if i == 2 else 0.0,
+                            s.v1z if i == 2 else 0.0, s.duration) for i in range(3)]
+            + [_septic_coeffs(s.yaw0, s.yaw1, 0.0, 0.0, s.duration)]
+            for s in segments])
+
+    def phase_of(self, t):
+        return np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, len(self.segments) - 1)
+
+    def sample(self, t):
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        k = self.phase_of(t)
+        local = np.clip(t - self.starts[k], 0.0, None)
+        seg_len = self.starts[k + 1] - self.starts[k]
+        after = t > self.duration
+        tl = np.minimum(local, seg_len)
+        c = self.coeffs[k]  # (N, 4, DEGREE + 1)
+        derivs = []
+        for order in range(5):
+            powers = np.zeros((t.shape[0], DEGREE + 1))
+            for j in range(order, DEGREE + 1):
+                fact = np.prod(np.arange(j - order + 1, j + 1)) if order else 1.0
+                powers[:, j] = fact * tl ** (j - order)
+            derivs.append(np.einsum("nij,nj->ni", c, powers))
+        pos, vel, acc, jerk, snap = (d[:, :3].copy() for d in derivs)
+        # beyond the end: continue at the final vertical speed (zero for a hold)
+        vz_end = vel[:, 2].copy()
+        pos[:, 2] += np.where(after, vz_end * (t - self.duration), 0.0)
+        return RefSample(pos, vel, acc, jerk, snap, derivs[0][:, 3], derivs[1][:, 3],
+                         derivs[2][:, 3], k.astype(np.int64))
+
+
+#: Touchdown target speed of the landing flare [m/s] (goal: <= 0.01 m/s, report II.C.3).
+FLARE_SPEED = 0.006
+FLARE_HEIGHT = 0.02  # [m] where the flare's constant slow descent begins
+
+
+def maneuver_reference(line_length: float = 5.0, altitude: float = 1.0) -> PiecewisePolynomial:
+    """Performance goal 3: spin-up, takeoff to 1 m, 5 m along +x, stop, yaw +90 deg, 5 m along
+    +y, stop, descend with a flare that reaches the ground at FLARE_SPEED.
+
+    Lines take 5 s (average 1 m/s, peak 2.19 m/s); total 30.3 s.
+    """
+    a, d = altitude, line_length
+    half = 0.5 * np.pi
+    flare_time = FLARE_HEIGHT / FLARE_SPEED
+    return PiecewisePolynomial([
+        Segment("spin_up", (0, 0, 0), (0, 0, 0), 0.0, 0.0, 1.0),
+        Segment("takeoff", (0, 0, 0), (0, 0, a), 0.0, 0.0, 3.0),
+        Segment("hold_1", (0, 0, a), (0, 0, a), 0.0, 0.0, 1.0),
+        Segment("line_1", (0, 0, a), (d, 0, a), 0.0, 0.0, 5.0),
+        Segment("stop_1", (d, 0, a), (d, 0, a), 0.0, 0.0, 2.0),
+        Segment("yaw", (d, 0, a), (d, 0, a), 0.0, half, 3.0),
+        Segment("hold_2", (d, 0, a), (d, 0, a), half, half, 1.0),
+        Segment("line_2", (d, 0, a), (d, d, a), half, half, 5.0),
+        Segment("stop_2", (d, d, a), (d, d, a), half, half, 2.0),
+        Segment("descend", (d, d, a), (d, d, FLARE_HEIGHT), half, half, 4.0, v1z=-FLARE_SPEED),
+        Segment("flare", (d, d, FLARE_HEIGHT), (d, d, 0.0), half, half, flare_time,
+                v0z=-FLARE_SPEED, v1z=-FLARE_SPEED),
+    ])

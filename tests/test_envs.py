@@ -1,0 +1,235 @@
+"""Gymnasium and SB3 contracts of the three environments, and their physics."""
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import quad_env
+from quad_env.envs import QuadEnv, QuadVectorEnv, SB3VecEnv
+
+IDS = list(quad_env.ENVS)
+
+
+def make(env_id, **kw):
+    return gym.make(env_id, **kw)
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_gymnasium_check_env_without_warnings(env_id):
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        check_env(make(env_id).unwrapped)
+    assert [str(w.message) for w in rec] == []
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_sb3_check_env_without_warnings(env_id):
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        sb3_check(make(env_id).unwrapped, warn=True)
+    assert [str(w.message) for w in rec] == []
+
+
+def test_reimport_registers_without_override_warning():
+    import importlib
+
+    with warnings.catch_warnings(record=True) as rec:
+        warnings.simplefilter("always")
+        importlib.reload(quad_env)
+        quad_env.register_all()
+    assert not [w for w in rec if "Overrid" in str(w.message)]
+    env = gym.make("quad_env:quad_env/Hover-v0")
+    assert isinstance(env.unwrapped, QuadEnv)
+
+
+def rollout(env, seed, steps, actions):
+    obs, _ = env.reset(seed=seed)
+    out = [obs]
+    for k in range(steps):
+        obs, r, te, tr, info = env.step(actions[k])
+        out += [obs, r]
+        if te or tr:
+            obs, _ = env.reset()
+            out.append(obs)
+    return out
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_same_seed_same_rollout(env_id):
+    acts = np.random.default_rng(0).uniform(-0.2, 0.2, (300, 4)).astype(np.float32)
+    a = rollout(make(env_id, profile="perturbed"), 3, 300, acts)
+    b = rollout(make(env_id, profile="perturbed"), 3, 300, acts)
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_pickle_round_trip(env_id):
+    env = make(env_id, profile="perturbed")
+    env.reset(seed=5)
+    env.step(np.zeros(4, np.float32))
+    clone = pickle.loads(pickle.dumps(env))
+    a = np.full(4, 0.05, np.float32)
+    o1 = env.step(a)
+    o2 = clone.step(a)
+    assert np.array_equal(o1[0], o2[0]) and o1[1] == o2[1]
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_make_vec_is_native_and_equals_single_envs(env_id):
+    n, steps, seed = 3, 150, 11
+    venv = gym.make_vec(env_id, num_envs=n, max_episode_steps=60, profile="perturbed")
+    assert isinstance(venv, QuadVectorEnv)
+    rng = np.random.default_rng(2)
+    acts = rng.uniform(-0.3, 0.3, (steps, n, 4)).astype(np.float32)
+    singles = [gym.make(env_id, max_episode_steps=60, profile="perturbed") for _ in range(n)]
+    vobs, _ = venv.reset(seed=seed)
+    sobs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
+    np.testing.assert_array_equal(vobs, np.stack(sobs))
+    resets = 0
+    for k in range(steps):
+        vobs, vr, vte, vtr, vinfo = venv.step(acts[k])
+        for i, e in enumerate(singles):
+            o, r, te, tr, info = e.step(acts[k, i])
+            assert r == vr[i] and te == vte[i] and tr == vtr[i]
+            if te or tr:
+                resets += 1
+                np.testing.assert_array_equal(vinfo["final_obs"][i], o)
+                assert vinfo["is_success"][i] == info["is_success"]
+                o, _ = e.reset()
+            np.testing.assert_array_equal(vobs[i], o)
+    assert resets >= n  # autoresets were exercised
+
+
+def test_action_map_hover_bounds_and_clipping():
+    env = make("quad_env/Hover-v0").unwrapped
+    core = env.core
+    p = core.params
+    np.testing.assert_allclose(core.action_to_rotor_speed(np.zeros(4)), p.hover_rotor_speed)
+    np.testing.assert_allclose(core.action_to_rotor_speed(-np.ones(4)), 0.0)
+    np.testing.assert_allclose(core.action_to_rotor_speed(np.ones(4)), p.omega_max)
+    np.testing.assert_allclose(core.action_to_rotor_speed(np.full(4, 7.0)), p.omega_max)
+    a = np.linspace(-1, 1, 401)
+    w = core.action_to_rotor_speed(a)
+    assert np.all(np.diff(w) > 0)
+    np.testing.assert_allclose(core.rotor_speed_to_action(w), a, atol=1e-6)
+    # out of range behaves like the bound, in the physics too
+    e1, e2 = make("quad_env/Hover-v0"), make("quad_env/Hover-v0")
+    e1.reset(seed=0)
+    e2.reset(seed=0)
+    big = np.array([5.0, -3.0, 1.0, 0.2], np.float32)
+    assert np.array_equal(e1.step(big)[0], e2.step(np.clip(big, -1, 1))[0])
+
+
+@pytest.mark.parametrize("bad", [np.full(4, np.nan), np.array([0, 0, np.inf, 0]), np.zeros(3),
+                                 np.zeros((2, 4))])
+def test_bad_actions_raise_with_the_value(bad):
+    env = make("quad_env/Hover-v0").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action"):
+        env.step(bad.astype(np.float32))
+
+
+def test_rotor_speed_action_type():
+    env = make("quad_env/Hover-v0", action_type="rotor_speed").unwrapped
+    p = env.core.params
+    assert env.action_space.high[0] == pytest.approx(p.omega_max)
+    env.reset(seed=0)
+    obs, r, te, *_ = env.step(np.full(4, p.hover_rotor_speed, np.float32))
+    assert not te
+
+
+@pytest.mark.parametrize("env_id", IDS)
+def test_random_actions_keep_obs_finite_inside_the_space_and_varying(env_id):
+    # short episodes from random reference times visit every Maneuver phase
+    env = make(env_id, random_start_time=True, profile="perturbed", max_episode_steps=10)
+    space = env.observation_space
+    rng = np.random.default_rng(0)
+    env.reset(seed=0)
+    env.action_space.seed(0)
+    seen = []
+    for _ in range(2000):
+        a = rng.uniform(-0.15, 0.15, 4).astype(np.float32)
+        obs, r, te, tr, info = env.step(a)
+        assert np.all(np.isfinite(obs)) and space.contains(obs)
+        total = sum(v for k, v in info.items() if k.startswith("reward_"))
+        assert r == pytest.approx(total, abs=1e-9)
+        seen.append(obs)
+        if te or tr:
+            env.reset()
+    assert np.all(np.ptp(np.array(seen), axis=0) > 0)
+
+
+def test_hover_command_flies_the_full_120_s():
+    env = make("quad_env/Hover-v0")
+    env.reset(seed=0)
+    steps, te, tr = 0, False, False
+    while not (te or tr):
+        obs, r, te, tr, info = env.step(np.zeros(4, np.float32))
+        steps += 1
+    assert tr and not te and steps == 6000
+    assert info["is_success"] and info["max_pos_err"] < 1e-9
+
+
+def test_doing_nothing_on_the_maneuver_start_stays_on_the_ground():
+    env = make("quad_env/Maneuver-v0")
+    env.reset(seed=0)
+    for _ in range(500):
+        obs, r, te, tr, info = env.step(-np.ones(4, np.float32))  # rotors off
+        assert not te and r > 0
+    assert env.unwrapped.core.state[0, 2] == 0.0
+
+
+@pytest.mark.parametrize("env_id", ["quad_env/Hover-v0", "quad_env/Circle-v0"])
+def test_crashing_never_pays(env_id):
+    """Flying on always beats crashing: every non-terminal step is worth > 0, a crash costs."""
+    crash, fly = make(env_id), make(env_id)
+    crash.reset(seed=0)
+    fly.reset(seed=0)
+    worst, ret_crash, ret_fly, te = np.inf, 0.0, 0.0, False
+    rng = np.random.default_rng(0)
+    while not te:
+        _, r, te, _, info = crash.step(np.full(4, -0.6, np.float32))  # sinks and hits the ground
+        ret_crash += r
+        _, r2, te2, _, info2 = fly.step(rng.uniform(-1, 1, 4).astype(np.float32) * 0.02)
+        ret_fly += r2
+        if not te2:
+            worst = min(worst, r2 - info2["reward_terminal"])
+    assert info["crashed"] and ret_crash < ret_fly
+    assert worst > 0.0
+
+
+def test_sb3_adapter_ppo_and_sac_train():
+    import torch
+    from stable_baselines3 import PPO, SAC
+    from stable_baselines3.common.vec_env import VecMonitor
+
+    torch.set_num_threads(1)
+    env = VecMonitor(SB3VecEnv.make("quad_env/Hover-v0", 8, max_episode_steps=50))
+    PPO("MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=1, seed=0).learn(512)
+    env = VecMonitor(SB3VecEnv.make("quad_env/Circle-v0", 2, max_episode_steps=50))
+    SAC("MlpPolicy", env, learning_starts=20, seed=0).learn(200)
+
+
+def test_sb3_adapter_reports_truncation_and_terminal_obs():
+    env = SB3VecEnv.make("quad_env/Hover-v0", 2, max_episode_steps=5)
+    env.reset()
+    for _ in range(5):
+        obs, r, done, infos = env.step(np.zeros((2, 4), np.float32))
+    assert done.all()
+    assert all(i["TimeLimit.truncated"] and "terminal_observation" in i for i in infos)
+    assert all(i["is_success"] in (True, False) for i in infos)
+
+
+def test_unknown_arguments_are_clear_errors():
+    with pytest.raises(ValueError, match="ae999"):
+        gym.make("quad_env/Hover-v0", vehicle="ae999")
+    with pytest.raises(ValueError, match="windy"):
+        gym.make("quad_env/Hover-v0", profile="windy")
+    with pytest.raises(ValueError, match="wind_speed"):
+        gym.make("quad_env/Hover-v0", profile_overrides={"wind_speed": 1.0})
