@@ -233,3 +233,15 @@ def test_unknown_arguments_are_clear_errors():
         gym.make("quad_env/Hover-v0", profile="windy")
     with pytest.raises(ValueError, match="wind_speed"):
         gym.make("quad_env/Hover-v0", profile_overrides={"wind_speed": 1.0})
+
+
+def test_perturbed_profile_pushes_the_hover_command_off_the_set_point():
+    env = make("quad_env/Hover-v0", profile="perturbed", start_spread=0.0)
+    env.reset(seed=4)
+    for _ in range(250):  # 5 s of the nominal hover command under wind and model mismatch
+        obs, r, te, tr, info = env.step(np.zeros(4, np.float32))
+        if te:
+            break
+    assert info["max_pos_err"] > 0.05
+    core = env.unwrapped.core
+    assert np.linalg.norm(core.wind[0]) > 0 and core.packed_all[0, 0] != core.packed[0, 0]

@@ -35,35 +35,40 @@ DRAG_LINEAR = (0.05, 0.05, 0.02)
 ROTOR_INERTIA = 0.013 * 0.2794**2 / 12.0 + 0.030 * 0.01375**2
 
 
+# What both airframes share: the report's arm and gravity, our drag and rotor estimates, the
+# report's battery.
+SHARED = dict(arm_length=0.15, gravity=9.81, drag_linear=DRAG_LINEAR, drag_quadratic=DRAG_QUADRATIC,
+              rotor_inertia=ROTOR_INERTIA, battery_energy_wh=BATTERY_WH)
+SHARED_SOURCES = {
+    "arm_length": f"{REPORT} IV.A (0.15 m)",
+    "gravity": f"{REPORT} code (9.81)",
+    "rotor_inertia": "estimate: 13 g 11x3.7 prop as a thin rod + 30 g motor bell",
+    "battery_energy_wh": f"{REPORT} III.C (3 x 3.6 V x 5.2 Ah)",
+}
+
+
 def ae352_paper() -> VehicleParams:
     """The report's numbers verbatim. omega_max is not in the report: see `sources`."""
     hover = np.sqrt(0.792 * 9.81 / (4 * 3.0e-6))
     return VehicleParams(
         name="ae352_paper",
         mass=0.792,
-        arm_length=0.15,
         inertia=(0.00914, 0.00982, 0.00348),
         k_thrust=3.0e-6,
         k_moment=PAPER_K_MOMENT,
         omega_max=float(np.sqrt(2.0) * hover),
         motor_tau=0.0,
-        gravity=9.81,
-        drag_linear=DRAG_LINEAR,
-        drag_quadratic=DRAG_QUADRATIC,
-        rotor_inertia=ROTOR_INERTIA,
-        battery_energy_wh=BATTERY_WH,
+        **SHARED,
         sources={
+            **SHARED_SOURCES,
             "mass": f"{REPORT} IV.A (0.792 kg)",
-            "arm_length": f"{REPORT} IV.A (0.15 m)",
             "inertia": f"{REPORT} IV.A final moments (inconsistent: Izz < Ixx, see docs)",
             "k_thrust": f"{REPORT} code (3e-6; contradicts its thrust table, see docs)",
             "k_moment": f"{REPORT} code: 0.5 R^3 rho C_d 0.00354838",
             "omega_max": "not in the report: set so thrust/weight = 2 (the real motor limit, "
                          "733 rad/s, cannot carry this preset: see ae352_paper_7000rpm)",
             "motor_tau": "report treats rotor speeds as instantly set",
-            "gravity": f"{REPORT} code (9.81)",
             "drag": "not in the report; same estimate as ae352",
-            "battery_energy_wh": f"{REPORT} III.C (3 x 3.6 V x 5.2 Ah)",
         },
     )
 
@@ -84,20 +89,15 @@ def ae352() -> VehicleParams:
     return VehicleParams(
         name="ae352",
         mass=mass,
-        arm_length=0.15,
         inertia=tuple(float(v) for v in np.diag(inertia)),
         k_thrust=mt2216.thrust_coefficient(),
         k_moment=mt2216.moment_coefficient(),
         omega_max=mt2216.max_rotor_speed(),
         motor_tau=0.05,
-        gravity=9.81,
-        drag_linear=DRAG_LINEAR,
-        drag_quadratic=DRAG_QUADRATIC,
-        rotor_inertia=ROTOR_INERTIA,
-        battery_energy_wh=BATTERY_WH,
+        **SHARED,
         sources={
+            **SHARED_SOURCES,
             "mass": "sum of the report's components (III, IV.A): tubes, motors, battery",
-            "arm_length": f"{REPORT} IV.A (0.15 m)",
             "inertia": "computed from the same components (quad_env.vehicles.components)",
             "k_thrust": "least-squares fit to the report's MT2216 11x3.7 rows at 11.1 V",
             "k_moment": "fit of tau = eta P / omega to the same rows, eta = "
@@ -105,9 +105,7 @@ def ae352() -> VehicleParams:
             "omega_max": f"{REPORT} III.B table, 11x3.7 100 % row (7000 rpm)",
             "motor_tau": "assumed 50 ms: typical of 2216-size motors with 11 in props "
                          "(the report gives none)",
-            "gravity": f"{REPORT} code (9.81)",
             "drag": "estimate: projected areas, C_d = 1; linear rotor drag assumed",
-            "battery_energy_wh": f"{REPORT} III.C (3 x 3.6 V x 5.2 Ah)",
         },
     )
 
