@@ -1,8 +1,9 @@
 """Attitude conversions. Quaternions are (w, x, y, z), unit, rotating body vectors into the world.
 
 Euler angles are ZYX (yaw psi, pitch theta, roll phi) with R = Rz(psi) Ry(theta) Rx(phi), as the
-AE352 report names it (section IV.B). All functions take a leading batch axis; the scalar `_`
-kernels are shared with the compiled dynamics so there is one formula for each conversion.
+AE352 report names it (section IV.B). All functions take a leading batch axis. The compiled dynamics
+write R(q) out inline per vehicle lane (for SIMD); tests pin it to `quat_to_rotmat` through the
+thrust direction and torque-sign checks.
 """
 
 from __future__ import annotations
