@@ -135,9 +135,11 @@ class QuadCore:
         return a
 
     # ---- reset -------------------------------------------------------------------------------
-    def seed(self, seeds) -> None:
-        """One Generator per vehicle from seeds (ints or None)."""
-        self.rngs = [np.random.default_rng(s) for s in seeds]
+    def set_rngs(self, rngs: list[np.random.Generator]) -> None:
+        """One Generator per vehicle; buffered per-step noise is discarded (drawn anew)."""
+        if len(rngs) != self.n:
+            raise ValueError(f"need {self.n} generators, got {len(rngs)}")
+        self.rngs = list(rngs)
         self.noise_idx[:] = NOISE_BLOCK
 
     def _reset_metrics(self, mask):
@@ -183,7 +185,7 @@ class QuadCore:
                                             ref.yaw[0] + u[5] * task.start_yaw_spread)[0]
                 s[OMEGA] = u[9:12] * task.start_rate_spread
                 s[ROTOR] = self.w_hover
-            s[POS.start + 2] = max(s[2], 0.0)
+            s[2] = max(s[2], 0.0)
             self.state[i] = s
             self.t[i] = t0
             self.steps[i] = 0
@@ -309,7 +311,7 @@ class QuadCore:
                 "crashed": crashed, "landed": landed}
         for k in REWARD_KEYS:
             info["reward_" + k] = r[k]
-        obs = self._observe(s_safe, rot, e_pos, e_vel, yaw_err, ref, noise)
+        obs = self._observe(s_safe, rot, yaw, e_pos, e_vel, yaw_err, ref, noise)
         return obs, reward, terminated, info
 
     def episode_summary(self, terminated: np.ndarray) -> dict[str, np.ndarray]:
@@ -325,7 +327,7 @@ class QuadCore:
                 "touchdown_speed_final": np.nan_to_num(self.m_touchdown, nan=0.0),
                 "episode_return": self.m_return.copy(), "episode_steps": self.steps.copy()}
 
-    def _observe(self, s, rot, e_pos, e_vel, yaw_err, ref, noise):
+    def _observe(self, s, rot, yaw, e_pos, e_vel, yaw_err, ref, noise):
         prof = self.profile
         pos_noise = vel_noise = rate_noise = 0.0
         if noise is not None:
@@ -346,7 +348,6 @@ class QuadCore:
             onehot[np.arange(self.n), ref.phase] = 1.0
             nxt = np.minimum(ref.phase + 1, task.n_phases)
             end = task.reference.sample(task.reference.starts[nxt])
-            yaw = np.arctan2(rot[:, 1, 0], rot[:, 0, 0])
             dyaw = wrap_angle(end.yaw - yaw)
             parts += [onehot, end.pos - pos, np.stack([np.sin(dyaw), np.cos(dyaw)], axis=1)]
         obs = np.concatenate(parts, axis=1)
@@ -360,5 +361,5 @@ class QuadCore:
         rot = quat_to_rotmat(s[:, QUAT])
         yaw = np.arctan2(rot[:, 1, 0], rot[:, 0, 0])
         noise = self._noise(mask) if self.profile.per_step_noise else None
-        return self._observe(s, rot, s[:, POS] - ref.pos, s[:, VEL] - ref.vel,
+        return self._observe(s, rot, yaw, s[:, POS] - ref.pos, s[:, VEL] - ref.vel,
                              wrap_angle(yaw - ref.yaw), ref, noise)

@@ -8,7 +8,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
-from .core import REWARD_KEYS, QuadCore
+from .core import QuadCore
 
 ENV_DOC = """
     ## Description
@@ -114,8 +114,7 @@ class QuadEnv(gym.Env):
     def reset(self, *, seed: int | None = None, options: dict | None = None):
         super().reset(seed=seed)
         if seed is not None or not hasattr(self, "_seeded"):
-            self.core.rngs = [self.np_random]
-            self.core.noise_idx[:] = self.core.noise.shape[1]
+            self.core.set_rngs([self.np_random])
             self._seeded = True
         mask = np.ones(1, dtype=bool)
         self.core.reset(mask)
@@ -134,10 +133,6 @@ class QuadEnv(gym.Env):
         """The episode summary as if the episode ended now (step adds it to every info)."""
         summ = self.core.episode_summary(np.array([terminated]))
         return {k: v[0].item() for k, v in summ.items()}
-
-    @property
-    def reward_keys(self):
-        return REWARD_KEYS
 
 
 class QuadVectorEnv(VectorEnv):
@@ -177,8 +172,7 @@ class QuadVectorEnv(VectorEnv):
                 seeds = list(seed)
                 if len(seeds) != self.num_envs:
                     raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
-            self.core.rngs = [seeding.np_random(s)[0] for s in seeds]
-            self.core.noise_idx[:] = self.core.noise.shape[1]
+            self.core.set_rngs([seeding.np_random(s)[0] for s in seeds])
             self._seeded = True
         mask = np.ones(self.num_envs, dtype=bool)
         self.core.reset(mask)
@@ -193,7 +187,7 @@ class QuadVectorEnv(VectorEnv):
         else:
             truncated = np.zeros(self.num_envs, dtype=bool)
         done = terminated | truncated
-        infos = {k: v for k, v in info.items()}
+        infos = dict(info)
         if np.any(done):
             summary = core.episode_summary(terminated)
             for k, v in summary.items():
