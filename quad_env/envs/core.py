@@ -21,7 +21,7 @@ from .profiles import Profile, resolve
 # more than zero and crashing early never pays (docs in the env docstring).
 W_POS, SCALE_POS = 1.0, 0.25  # exp(-|e_p| / 0.25 m)
 W_VEL, SCALE_VEL = 0.3, 0.5  # exp(-|e_v| / 0.5 m/s)
-W_HEAD = 0.2  # (1 + cos(yaw error)) / 2
+W_HEAD, SCALE_YAW = 0.4, 0.35  # exp(-|e_yaw| / 0.35 rad): peaked, so holding heading pays
 W_ALIVE = 0.2
 W_RATE, RATE_CAP = 0.02, 0.05  # -min(0.02 |omega|^2, 0.05)
 W_EFFORT, EFFORT_CAP = 0.05, 0.05  # -min(0.05 mean(a_dev^2), 0.05)
@@ -283,7 +283,7 @@ class QuadCore:
         r = {
             "position": W_POS * np.exp(-err / SCALE_POS),
             "velocity": W_VEL * np.exp(-np.linalg.norm(e_vel, axis=1) / SCALE_VEL),
-            "heading": W_HEAD * 0.5 * (1.0 + np.cos(yaw_err)),
+            "heading": W_HEAD * np.exp(-np.abs(yaw_err) / SCALE_YAW),
             "alive": np.full(self.n, W_ALIVE),
             "rates": -np.minimum(W_RATE * np.sum(omega**2, axis=1), RATE_CAP),
             "effort": -np.minimum(W_EFFORT * np.mean(action_dev**2, axis=1), EFFORT_CAP),

@@ -48,9 +48,9 @@ ENV_DOC = """
     reward = position + velocity + heading + alive + rates + effort + terminal, each in
     `info["reward_<name>"]`:
     position = exp(-|e_p| / 0.25 m), velocity = 0.3 exp(-|e_v| / 0.5 m/s),
-    heading = 0.2 (1 + cos e_yaw) / 2, alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
+    heading = 0.4 exp(-|e_yaw| / 0.35 rad), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
     effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash;
-    Maneuver: on landing + q x 1.7 x (remaining steps to 60 s), q = exp(-max(v_td - 0.01, 0) /
+    Maneuver: on landing + q x 1.9 x (remaining steps to 60 s), q = exp(-max(v_td - 0.01, 0) /
     0.05) exp(-d_pad / 0.2), so that landing softly is worth as much as flying on. Every
     non-terminal step is worth at least 0.1, so crashing early never pays.
 
@@ -139,8 +139,9 @@ class QuadVectorEnv(VectorEnv):
     __doc__ = ("N quadrotors in one batched simulation (native gymnasium VectorEnv, same-step "
                "autoreset).\n\n    Sub-env i seeded `seed + i` equals a single `QuadEnv` seeded "
                "`seed + i`. infos are dicts of arrays with `_key` masks; a finished sub-env's "
-               "last observation is in infos['final_obs'] (mask '_final_obs') and its episode "
-               "summary (is_success, metrics) in the same step's infos.\n" + ENV_DOC)
+               "last observation is in infos['final_obs'] (mask '_final_obs'), its last "
+               "simulator state (17 values, `quad_env.dynamics.layout`) in infos['final_state'] "
+               "(for logs and recordings) and its episode summary (is_success, metrics) in the same step's infos.\n" + ENV_DOC)
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
@@ -194,10 +195,15 @@ class QuadVectorEnv(VectorEnv):
                 infos[k] = v
                 infos["_" + k] = done.copy()
             final = np.empty(self.num_envs, dtype=object)
+            final_state = np.empty(self.num_envs, dtype=object)
             for i in np.flatnonzero(done):
                 final[i] = obs[i].copy()
+                final_state[i] = core.state[i].copy()
             infos["final_obs"] = final
             infos["_final_obs"] = done.copy()
+            # the simulator state at the end (for logging and recording, not for agents)
+            infos["final_state"] = final_state
+            infos["_final_state"] = done.copy()
             core.reset(done)
             obs = obs.copy()
             obs[done] = core.observe_now(done)[done]

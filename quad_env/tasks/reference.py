@@ -55,23 +55,26 @@ class SetPoint(Reference):
                          np.zeros(n, dtype=np.int64))
 
 
-def smoothstep5(tau: np.ndarray, order: int) -> np.ndarray:
-    """Quintic 10 tau^3 - 15 tau^4 + 6 tau^5 on [0, 1] (0 before, 1 after) and its derivatives
-    with respect to tau (order 0..4)."""
+def smoothstep7(tau: np.ndarray, order: int) -> np.ndarray:
+    """Septic 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7 on [0, 1] (0 before, 1 after) and its
+    derivatives with respect to tau (order 0..4); orders 1..3 vanish at both ends."""
     x = np.clip(tau, 0.0, 1.0)
     inside = (tau > 0.0) & (tau < 1.0)
     if order == 0:
-        return 10 * x**3 - 15 * x**4 + 6 * x**5
-    vals = {1: 30 * x**2 - 60 * x**3 + 30 * x**4, 2: 60 * x - 180 * x**2 + 120 * x**3,
-            3: 60 - 360 * x + 360 * x**2, 4: -360 + 720 * x}[order]
+        return 35 * x**4 - 84 * x**5 + 70 * x**6 - 20 * x**7
+    vals = {1: 140 * x**3 - 420 * x**4 + 420 * x**5 - 140 * x**6,
+            2: 420 * x**2 - 1680 * x**3 + 2100 * x**4 - 840 * x**5,
+            3: 840 * x - 5040 * x**2 + 8400 * x**3 - 4200 * x**4,
+            4: 840 - 10080 * x + 25200 * x**2 - 16800 * x**3}[order]
     return np.where(inside, vals, 0.0)
 
 
 class Circle(Reference):
     """Counter-clockwise circle seen from above, nose along the path (yaw = angle + 90 deg).
 
-    Starts at rest at (centre + (R, 0), z) facing +y; the speed rises smoothly (quintic in
-    speed, so acceleration and jerk are continuous) to `speed` over `lead_in` seconds.
+    Starts at rest at (centre + (R, 0), z) facing +y; the speed rises smoothly to `speed` over
+    `lead_in` seconds (septic in time, so acceleration, jerk and snap are continuous: the
+    rotor speeds that fly it are continuous too, which open-loop control needs).
     """
 
     phase_names = ("lead_in", "circle")
@@ -87,12 +90,12 @@ class Circle(Reference):
         v0, r, tl = self.speed, self.radius, self.lead_in
         tau = t / tl
         x = np.clip(tau, 0.0, 1.0)
-        integral = 2.5 * x**4 - 3 * x**5 + x**6  # int_0^tau smoothstep5
+        integral = 7 * x**5 - 14 * x**6 + 10 * x**7 - 2.5 * x**8  # int_0^tau smoothstep7
         th0 = np.where(tau < 1.0, v0 * tl / r * integral, v0 / r * (0.5 * tl + t - tl))
-        th1 = v0 / r * smoothstep5(tau, 0)
-        th2 = v0 / (r * tl) * smoothstep5(tau, 1)
-        th3 = v0 / (r * tl**2) * smoothstep5(tau, 2)
-        th4 = v0 / (r * tl**3) * smoothstep5(tau, 3)
+        th1 = v0 / r * smoothstep7(tau, 0)
+        th2 = v0 / (r * tl) * smoothstep7(tau, 1)
+        th3 = v0 / (r * tl**2) * smoothstep7(tau, 2)
+        th4 = v0 / (r * tl**3) * smoothstep7(tau, 3)
         return th0, th1, th2, th3, th4
 
     def sample(self, t):
@@ -119,8 +122,9 @@ class Circle(Reference):
 class Segment:
     """A smooth move from p0/yaw0 to p1/yaw1 over `duration` [s], or a hold when they are equal.
 
-    Each coordinate is a degree-7 polynomial with zero acceleration and jerk at both ends, so
-    acceleration and jerk (hence attitude and body rates) are continuous across segments; the
+    Each coordinate is a degree-9 polynomial with zero acceleration, jerk and snap at both ends,
+    so acceleration, jerk and snap (hence attitude, body rates, angular accelerations and the
+    rotor speeds that fly it) are continuous across segments; the
     vertical speed is v0z at the start and v1z at the end (zero but for the landing flare).
     """
 
@@ -134,18 +138,19 @@ class Segment:
     v1z: float = 0.0
 
 
-DEGREE = 7
+DEGREE = 9
 
 
-def _septic_coeffs(x0, x1, v0, v1, duration):
-    """c0..c7 of x(t): x(0) = x0, v(0) = v0, x(T) = x1, v(T) = v1, a = j = 0 at both ends."""
+def _segment_coeffs(x0, x1, v0, v1, duration):
+    """c0..c9 of x(t): x(0) = x0, v(0) = v0, x(T) = x1, v(T) = v1, acceleration, jerk and snap
+    zero at both ends."""
     t = duration
-    rows, rhs = [], [x1 - x0 - v0 * t, v1 - v0, 0.0, 0.0]
-    for order in range(4):
+    rows, rhs = [], [x1 - x0 - v0 * t, v1 - v0, 0.0, 0.0, 0.0]
+    for order in range(5):
         rows.append([np.prod(np.arange(j - order + 1, j + 1)) * t ** (j - order)
-                     for j in range(4, DEGREE + 1)])
-    c4567 = np.linalg.solve(np.array(rows, dtype=float), np.array(rhs))
-    return np.array([x0, v0, 0.0, 0.0, *c4567])
+                     for j in range(5, DEGREE + 1)])
+    high = np.linalg.solve(np.array(rows, dtype=float), np.array(rhs))
+    return np.array([x0, v0, 0.0, 0.0, 0.0, *high])
 
 
 class PiecewisePolynomial(Reference):
@@ -159,9 +164,9 @@ class PiecewisePolynomial(Reference):
         self.duration = float(self.starts[-1])
         # coeffs[k] is (4, DEGREE + 1): x, y, z, yaw polynomials of segment k in local time
         self.coeffs = np.array([
-            [_septic_coeffs(s.p0[i], s.p1[i], s.v0z if i == 2 else 0.0,
+            [_segment_coeffs(s.p0[i], s.p1[i], s.v0z if i == 2 else 0.0,
                             s.v1z if i == 2 else 0.0, s.duration) for i in range(3)]
-            + [_septic_coeffs(s.yaw0, s.yaw1, 0.0, 0.0, s.duration)]
+            + [_segment_coeffs(s.yaw0, s.yaw1, 0.0, 0.0, s.duration)]
             for s in segments])
 
     def phase_of(self, t):
@@ -191,7 +196,7 @@ class PiecewisePolynomial(Reference):
 
 
 #: Touchdown target speed of the landing flare [m/s] (goal: <= 0.01 m/s, report II.C.3).
-FLARE_SPEED = 0.006
+FLARE_SPEED = 0.004
 FLARE_HEIGHT = 0.02  # [m] where the flare's constant slow descent begins
 
 
@@ -199,7 +204,7 @@ def maneuver_reference(line_length: float = 5.0, altitude: float = 1.0) -> Piece
     """Performance goal 3: spin-up, takeoff to 1 m, 5 m along +x, stop, yaw +90 deg, 5 m along
     +y, stop, descend with a flare that reaches the ground at FLARE_SPEED.
 
-    Lines take 5 s (average 1 m/s, peak 2.19 m/s); total 30.3 s.
+    Lines take 5 s (average 1 m/s, peak 2.46 m/s); total 32.0 s.
     """
     a, d = altitude, line_length
     half = 0.5 * np.pi

@@ -1,0 +1,139 @@
+"""SB3 callbacks of train.py: evaluation on the task's success metric, checkpoints, progress."""
+
+from __future__ import annotations
+
+import csv
+import time
+from pathlib import Path
+
+import numpy as np
+from stable_baselines3.common.callbacks import BaseCallback
+
+from .evaluation import run_episodes
+from .learned import LearnedAgent
+
+
+def save_run_state(model, folder: Path, replay_buffer: bool = False) -> None:
+    """Model, normalisation stats (and the SAC replay buffer when asked) into `folder`."""
+    from .learned import MODEL, NORM
+
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = folder / ("tmp_" + MODEL)
+    model.save(tmp)
+    tmp.replace(folder / MODEL)  # atomic: an interrupt never leaves half a model
+    venv = model.get_vec_normalize_env()
+    if venv is not None:
+        tmp = folder / ("tmp_" + NORM)
+        venv.save(tmp)
+        tmp.replace(folder / NORM)
+    if replay_buffer and hasattr(model, "save_replay_buffer"):
+        model.save_replay_buffer(folder / "replay_buffer.pkl")
+
+
+class SuccessEval(BaseCallback):
+    """Every `freq` env steps: deterministic episodes of the full registered length, side by
+    side, on each profile; keeps the best model by (mean success rate, -mean RMSE)."""
+
+    def __init__(self, env_id: str, run_dir: Path, freq: int, n_episodes: int,
+                 profiles: list[str], env_kwargs: dict, seed: int = 10_000):
+        super().__init__()
+        self.env_id, self.run_dir, self.freq = env_id, Path(run_dir), int(freq)
+        self.n_episodes, self.profiles, self.seed = int(n_episodes), list(profiles), seed
+        self.env_kwargs = {k: v for k, v in env_kwargs.items()
+                           if k not in ("profile", "start_spread", "random_start_time",
+                                        "profile_overrides")}
+        self.best = (-np.inf, -np.inf)
+        self.last_eval = 0
+        self.last_success = float("nan")
+        self.csv = self.run_dir / "evaluations.csv"
+
+    def _on_training_start(self):
+        self.t0 = time.time()
+        self.last_eval = self.num_timesteps
+        best_file = self.run_dir / "best" / "score.txt"
+        if best_file.is_file():  # resumed: keep the best of the earlier part
+            a, b = best_file.read_text().split()
+            self.best = (float(a), float(b))
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self.last_eval >= self.freq:
+            self.last_eval = self.num_timesteps
+            self.evaluate()
+        return True
+
+    def evaluate(self) -> dict:
+        norm = self.model.get_vec_normalize_env()
+        agent = LearnedAgent(self.model, norm if norm is not None and norm.norm_obs else None)
+        row = {"timesteps": self.num_timesteps, "wall_s": round(time.time() - self.t0, 1)}
+        rates, rmses = [], []
+        for prof in self.profiles:
+            res = run_episodes(agent, self.env_id, self.n_episodes, profile=prof, seed=self.seed,
+                               **self.env_kwargs)
+            rates.append(res.rate())
+            rmses.append(res.mean("pos_rmse"))
+            row[f"success_{prof}"] = rates[-1]
+            row[f"pos_rmse_{prof}"] = round(rmses[-1], 4)
+            row[f"return_{prof}"] = round(res.mean("episode_return"), 1)
+        self.last_success = float(np.mean(rates))
+        score = (self.last_success, -float(np.mean(rmses)))
+        for k, v in row.items():
+            if k not in ("timesteps", "wall_s"):
+                self.logger.record(f"eval/{k}", v)
+        new = not self.csv.exists()
+        with open(self.csv, "a", newline="") as f:
+            w = csv.DictWriter(f, fieldnames=list(row))
+            if new:
+                w.writeheader()
+            w.writerow(row)
+        if score > self.best:
+            self.best = score
+            save_run_state(self.model, self.run_dir / "best")
+            (self.run_dir / "best" / "score.txt").write_text(f"{score[0]} {score[1]}")
+        if self.verbose:
+            print(row)
+        return row
+
+
+class Checkpoint(BaseCallback):
+    """Model and stats into the run folder every `freq` env steps (the resume point)."""
+
+    def __init__(self, run_dir: Path, freq: int, replay_buffer: bool):
+        super().__init__()
+        self.run_dir, self.freq, self.replay_buffer = Path(run_dir), int(freq), replay_buffer
+        self.last = 0
+
+    def _on_training_start(self):
+        self.last = self.num_timesteps
+
+    def _on_step(self) -> bool:
+        if self.num_timesteps - self.last >= self.freq:
+            self.last = self.num_timesteps
+            save_run_state(self.model, self.run_dir, self.replay_buffer)
+        return True
+
+
+class Progress(BaseCallback):
+    """A tqdm bar over env steps showing steps/s and the last evaluated success rate."""
+
+    def __init__(self, total: int, evaluator: SuccessEval | None, enabled: bool = True):
+        super().__init__()
+        self.total, self.evaluator, self.enabled = total, evaluator, enabled
+        self.bar = None
+
+    def _on_training_start(self):
+        if self.enabled:
+            from tqdm import tqdm
+
+            self.bar = tqdm(total=self.total, initial=self.num_timesteps, unit="step",
+                            dynamic_ncols=True, mininterval=1.0)
+
+    def _on_step(self) -> bool:
+        if self.bar is not None:
+            self.bar.update(self.num_timesteps - self.bar.n)
+            if self.evaluator is not None and np.isfinite(self.evaluator.last_success):
+                self.bar.set_postfix(success=f"{self.evaluator.last_success:.0%}", refresh=False)
+        return True
+
+    def _on_training_end(self):
+        if self.bar is not None:
+            self.bar.close()

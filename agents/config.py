@@ -1,0 +1,194 @@
+"""Training configs: YAML per algorithm keyed by env id (rl-zoo style), validated.
+
+A file maps env ids to blocks; top-level keys that start with "_" only hold shared blocks for
+YAML anchors (`_base: &base {...}` then `<<: *base`). A block has the keys in `BLOCK_KEYS`
+plus the algorithm's own hyperparameters (the keyword arguments of its SB3 class). Everything
+is a plain value or mapping: nothing is eval'd. Unknown keys, wrong types and unknown env ids
+raise `ConfigError` naming the key and the file.
+"""
+
+from __future__ import annotations
+
+import copy
+import inspect
+from pathlib import Path
+
+import yaml
+
+import quad_env
+
+ALGOS = ("ppo", "sac")
+
+# key -> (expected types, meaning); the SB3 hyperparameters are checked against the class
+BLOCK_KEYS = {
+    "n_envs": ((int,), "vehicles simulated side by side in the training env"),
+    "n_timesteps": ((int, float), "total environment steps"),
+    "policy": ((str,), "SB3 policy name, e.g. MlpPolicy"),
+    "normalize": ((bool, dict), "VecNormalize: true/false or its keyword arguments"),
+    "max_episode_steps": ((int,), "training episode length [control steps]"),
+    "env_kwargs": ((dict,), "keyword arguments of the env (profile, start_spread, ...)"),
+    "policy_kwargs": ((dict,), "net_arch, activation_fn (name), log_std_init, ..."),
+    "eval": ((dict,), "evaluation during training, keys in EVAL_KEYS"),
+    "checkpoint_freq": ((int, float), "environment steps between checkpoints"),
+}
+EVAL_KEYS = {
+    "freq": ((int, float), "environment steps between evaluations"),
+    "n_episodes": ((int,), "episodes per profile (run side by side)"),
+    "profiles": ((list,), "profiles evaluated, e.g. [nominal, perturbed]"),
+}
+NORMALIZE_KEYS = {"norm_obs": (bool,), "norm_reward": (bool,), "clip_obs": (int, float),
+                  "clip_reward": (int, float), "gamma": (float,), "epsilon": (float,)}
+ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "silu")
+REQUIRED = ("n_envs", "n_timesteps", "policy")
+DEFAULT_CONF_DIR = Path(__file__).resolve().parent.parent / "configs"
+
+
+class ConfigError(ValueError):
+    """A config file or override that is not valid; the message names the key and the file."""
+
+
+def algo_class(algo: str):
+    """The SB3 class for an algorithm name."""
+    import stable_baselines3 as sb3
+
+    if algo not in ALGOS:
+        raise ConfigError(f"unknown algorithm {algo!r}; expected one of {list(ALGOS)}")
+    return {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
+
+
+def hyperparameter_names(algo: str) -> set[str]:
+    """Keyword arguments of the SB3 class a config may set (not the ones train.py owns)."""
+    owned = {"policy", "env", "policy_kwargs", "tensorboard_log", "verbose", "seed", "device",
+             "_init_setup_model", "replay_buffer_class", "replay_buffer_kwargs",
+             "rollout_buffer_class", "rollout_buffer_kwargs", "stats_window_size"}
+    return set(inspect.signature(algo_class(algo).__init__).parameters) - owned - {"self"}
+
+
+def default_conf(algo: str) -> Path:
+    return DEFAULT_CONF_DIR / f"{algo}.yaml"
+
+
+def load_file(path: str | Path) -> dict:
+    path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"config file {str(path)!r} does not exist")
+    try:
+        data = yaml.safe_load(path.read_text())
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{path}: not valid YAML: {exc}") from exc
+    if not isinstance(data, dict):
+        raise ConfigError(f"{path}: expected a mapping of env ids to blocks, got "
+                          f"{type(data).__name__}")
+    return data
+
+
+def _check_type(value, types, key, where):
+    if isinstance(value, bool) and bool not in types:
+        ok = False
+    else:
+        ok = isinstance(value, types)
+    if not ok:
+        names = " or ".join(t.__name__ for t in types)
+        raise ConfigError(f"{where}: key {key!r} must be {names}, got {value!r} "
+                          f"({type(value).__name__})")
+
+
+def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
+    """Check one env block; returns a deep copy with n_timesteps as int."""
+    if not isinstance(block, dict):
+        raise ConfigError(f"{where}: block for {env_id!r} must be a mapping")
+    block = copy.deepcopy(block)
+    hyper = hyperparameter_names(algo)
+    for key, value in block.items():
+        if key in BLOCK_KEYS:
+            _check_type(value, BLOCK_KEYS[key][0], key, where)
+        elif key in hyper:
+            if isinstance(value, dict | list) and key not in ("train_freq",):
+                raise ConfigError(f"{where}: hyperparameter {key!r} must be a plain value, got "
+                                  f"{value!r}")
+        else:
+            raise ConfigError(f"{where}: unknown key {key!r} for {env_id!r}; expected one of "
+                              f"{sorted(BLOCK_KEYS)} or a {algo.upper()} hyperparameter "
+                              f"({sorted(hyper)})")
+    for key in REQUIRED:
+        if key not in block:
+            raise ConfigError(f"{where}: {env_id!r} is missing the required key {key!r}")
+    for key in ("n_envs", "n_timesteps"):
+        if block[key] < 1:
+            raise ConfigError(f"{where}: key {key!r} must be >= 1, got {block[key]!r}")
+    block["n_timesteps"] = int(block["n_timesteps"])
+    for key, value in block.get("eval", {}).items():
+        if key not in EVAL_KEYS:
+            raise ConfigError(f"{where}: unknown key 'eval.{key}'; expected one of "
+                              f"{sorted(EVAL_KEYS)}")
+        _check_type(value, EVAL_KEYS[key][0], f"eval.{key}", where)
+    norm = block.get("normalize", False)
+    if isinstance(norm, dict):
+        for key, value in norm.items():
+            if key not in NORMALIZE_KEYS:
+                raise ConfigError(f"{where}: unknown key 'normalize.{key}'; expected one of "
+                                  f"{sorted(NORMALIZE_KEYS)}")
+            _check_type(value, NORMALIZE_KEYS[key], f"normalize.{key}", where)
+    act = block.get("policy_kwargs", {}).get("activation_fn")
+    if act is not None and act not in ACTIVATIONS:
+        raise ConfigError(f"{where}: policy_kwargs.activation_fn must be one of "
+                          f"{list(ACTIVATIONS)}, got {act!r}")
+    return block
+
+
+def parse_set(items: list[str]) -> dict:
+    """`--set key=value` items (dotted keys into nested mappings; values parsed as YAML)."""
+    out: dict = {}
+    for item in items or []:
+        if "=" not in item:
+            raise ConfigError(f"--set expects key=value, got {item!r}")
+        key, raw = item.split("=", 1)
+        try:
+            value = yaml.safe_load(raw)
+        except yaml.YAMLError as exc:
+            raise ConfigError(f"--set {item!r}: value is not valid YAML: {exc}") from exc
+        if isinstance(value, str):  # YAML 1.1 reads 8e6 as a string; a number is meant
+            try:
+                value = int(value) if value.lstrip("+-").isdigit() else float(value)
+            except ValueError:
+                pass
+        node = out
+        parts = key.strip().split(".")
+        if not all(parts):
+            raise ConfigError(f"--set {item!r}: empty key part")
+        for p in parts[:-1]:
+            node = node.setdefault(p, {})
+        node[parts[-1]] = value
+    return out
+
+
+def merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = merge(out[k], v)
+        else:
+            out[k] = v
+    return out
+
+
+def load(algo: str, env_id: str, conf: str | Path | None = None,
+         overrides: dict | None = None) -> dict:
+    """The validated block for `env_id` from `conf` (default configs/<algo>.yaml)."""
+    algo_class(algo)
+    path = Path(conf) if conf is not None else default_conf(algo)
+    data = load_file(path)
+    for key in data:
+        if not isinstance(key, str):
+            raise ConfigError(f"{path}: top-level key {key!r} must be a string")
+        if not key.startswith("_") and key not in quad_env.ENVS:
+            raise ConfigError(f"{path}: unknown env id {key!r}; expected one of "
+                              f"{sorted(quad_env.ENVS)} (or a '_'-prefixed anchor block)")
+    if env_id not in quad_env.ENVS:
+        raise ConfigError(f"unknown env id {env_id!r}; expected one of {sorted(quad_env.ENVS)}")
+    if env_id not in data:
+        raise ConfigError(f"{path}: no block for {env_id!r}; it has "
+                          f"{sorted(k for k in data if not k.startswith('_'))}")
+    block = merge(data[env_id], overrides or {})
+    where = str(path) + (" (with --set overrides)" if overrides else "")
+    return validate(block, algo, env_id, where)

@@ -1,0 +1,136 @@
+"""One evaluation loop for every agent: seeded episodes side by side on the native vector env.
+
+Any object with SB3's `predict(observation, state, episode_start, deterministic)` is an agent
+(trained policies, the analytic baselines). Episode i of a call with `seed` s is sub-env i of a
+`QuadVectorEnv` seeded s + i, so it equals a single env reset with seed s + i. Metrics come from
+the envs' own episode summary (`info["is_success"]` and friends), never recomputed here.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+
+import quad_env  # noqa: F401  (registers the ids)
+
+from quad_env.dynamics.layout import OMEGA, POS, QUAT, ROTOR, VEL
+from quad_env.envs.core import REWARD_KEYS
+
+SUMMARY_KEYS = ("is_success", "pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_wh",
+                "battery_fraction", "has_touchdown", "touchdown_speed_final", "episode_return",
+                "episode_steps")
+
+
+@dataclass
+class EpisodeLog:
+    """Per-step record of one episode (row k is the state after step k+1; row 0 the start)."""
+
+    t: list = field(default_factory=list)
+    pos_w: list = field(default_factory=list)
+    vel_w: list = field(default_factory=list)
+    quat_wxyz: list = field(default_factory=list)
+    omega_b: list = field(default_factory=list)
+    rotor_speed: list = field(default_factory=list)  # actual [rad/s]
+    rotor_cmd: list = field(default_factory=list)  # commanded [rad/s] (NaN at row 0)
+    pos_err: list = field(default_factory=list)
+    yaw_err: list = field(default_factory=list)
+    phase: list = field(default_factory=list)
+    reward: dict = field(default_factory=lambda: {k: [] for k in REWARD_KEYS})
+
+    def add(self, t, state, cmd, pos_err, yaw_err, phase, rewards):
+        self.t.append(float(t))
+        self.pos_w.append(state[POS].copy())
+        self.vel_w.append(state[VEL].copy())
+        self.quat_wxyz.append(state[QUAT].copy())
+        self.omega_b.append(state[OMEGA].copy())
+        self.rotor_speed.append(state[ROTOR].copy())
+        self.rotor_cmd.append(np.asarray(cmd, dtype=float).copy())
+        self.pos_err.append(float(pos_err))
+        self.yaw_err.append(float(yaw_err))
+        self.phase.append(int(phase))
+        for k in REWARD_KEYS:
+            self.reward[k].append(float(rewards[k]))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {k: np.asarray(getattr(self, k)) for k in
+               ("t", "pos_w", "vel_w", "quat_wxyz", "omega_b", "rotor_speed", "rotor_cmd",
+                "pos_err", "yaw_err", "phase")}
+        for k in REWARD_KEYS:
+            out["reward_" + k] = np.asarray(self.reward[k])
+        return out
+
+    def __len__(self):
+        return len(self.t)
+
+
+@dataclass
+class EvalResult:
+    """Episode summaries (one dict per episode, in seed order) and the logs asked for."""
+
+    episodes: list[dict]
+    logs: dict[int, EpisodeLog]
+    env_id: str
+    profile: str
+    seed: int
+
+    def rate(self, key: str = "is_success") -> float:
+        return float(np.mean([e[key] for e in self.episodes]))
+
+    def mean(self, key: str) -> float:
+        return float(np.mean([e[key] for e in self.episodes]))
+
+
+def make_vec(env_id: str, n: int, profile: str = "nominal", vehicle: str = "ae352",
+             **env_kwargs):
+    return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                        profile=profile, vehicle=vehicle, **env_kwargs)
+
+
+def run_episodes(agent, env_id: str, n_episodes: int, *, profile: str = "nominal", seed: int = 0,
+                 vehicle: str = "ae352", log: tuple[int, ...] | bool = (), deterministic=True,
+                 progress=None, **env_kwargs) -> EvalResult:
+    """Run episodes seed .. seed + n - 1 side by side; `log` picks episodes to record per step
+    (True: all). `progress(k)` is called with the number of finished episodes."""
+    if n_episodes < 1:
+        raise ValueError(f"n_episodes must be >= 1, got {n_episodes!r}")
+    venv = make_vec(env_id, n_episodes, profile, vehicle, **env_kwargs)
+    core = venv.unwrapped.core if hasattr(venv, "unwrapped") else venv.core
+    wanted = range(n_episodes) if log is True else [i for i in (log or ()) if i < n_episodes]
+    logs = {i: EpisodeLog() for i in wanted}
+    obs, info = venv.reset(seed=seed)
+    if hasattr(agent, "bind"):
+        agent.bind(venv)
+    for i, lg in logs.items():
+        lg.add(core.t[i], core.state[i], np.full(4, np.nan), np.linalg.norm(
+            core.state[i, POS] - core.task.reference.sample(core.t[i]).pos[0]), np.nan, 0,
+            dict.fromkeys(REWARD_KEYS, 0.0))
+    finished = np.zeros(n_episodes, dtype=bool)
+    episodes: list[dict | None] = [None] * n_episodes
+    state, starts = None, np.ones(n_episodes, dtype=bool)
+    while not finished.all():
+        action, state = agent.predict(obs, state=state, episode_start=starts,
+                                      deterministic=deterministic)
+        cmd = core.action_to_rotor_speed(np.asarray(action, dtype=np.float64))
+        obs, reward, term, trunc, info = venv.step(action)
+        done = term | trunc
+        for i, lg in logs.items():
+            if finished[i]:
+                continue
+            s = info["final_state"][i] if done[i] else core.state[i]
+            lg.add(info["t"][i], s, cmd[i], info["pos_err"][i], info["yaw_err"][i],
+                   info["phase"][i], {k: info["reward_" + k][i] for k in REWARD_KEYS})
+        newly = done & ~finished
+        for i in np.flatnonzero(newly):
+            ep = {k: info[k][i].item() for k in SUMMARY_KEYS}
+            ep["seed"] = seed + int(i)
+            ep["terminated"] = bool(term[i])
+            episodes[i] = ep
+        if newly.any():
+            finished |= newly
+            if progress is not None:
+                progress(int(finished.sum()))
+        starts = done
+    venv.close()
+    return EvalResult(episodes, logs, env_id, profile, seed)

@@ -1,0 +1,101 @@
+"""Trained SB3 policies as agents: a model plus its observation-normalisation statistics.
+
+A run folder (written by `train.py`) holds `config.yaml` (algo, env id, the resolved block),
+`model.zip` and `vecnormalize.pkl` (latest), and `best/` (the same for the best evaluation).
+`LearnedAgent.load` takes a run folder or a model file inside one and prefers `best/`.
+"""
+
+from __future__ import annotations
+
+import pickle
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+MODEL, NORM, CONFIG, META = "model.zip", "vecnormalize.pkl", "config.yaml", "meta.json"
+BEST = "best"
+
+
+class AgentLoadError(ValueError):
+    """A model file that is missing, corrupt, or made for another env."""
+
+
+class LearnedAgent:
+    """SB3's `predict` on raw env observations (normalised here with the training stats)."""
+
+    def __init__(self, model, obs_norm=None, env_id: str | None = None, name: str = "learned"):
+        self.model = model
+        self.obs_norm = obs_norm
+        self.env_id = env_id
+        self.name = name
+
+    def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        obs = np.asarray(observation, dtype=np.float32)
+        if self.obs_norm is not None:
+            obs = self.obs_norm.normalize_obs(obs).astype(np.float32)
+        return self.model.predict(obs, state=state, episode_start=episode_start,
+                                  deterministic=deterministic)
+
+    @classmethod
+    def load(cls, path: str | Path, env_id: str | None = None, name: str | None = None,
+             prefer_best: bool = True) -> LearnedAgent:
+        """From a run folder or a model .zip; `env_id` given: refuse a model for another env."""
+        from .config import algo_class
+
+        path = Path(path)
+        if path.is_dir():
+            folder = path / BEST if prefer_best and (path / BEST / MODEL).is_file() else path
+            model_path, run_dir = folder / MODEL, path
+        else:
+            model_path = path
+            run_dir = path.parent.parent if path.parent.name == BEST else path.parent
+        if not model_path.is_file():
+            raise AgentLoadError(f"no model file at {str(model_path)!r} (expected a run folder "
+                                 f"with {MODEL} or a .zip)")
+        conf = {}
+        if (run_dir / CONFIG).is_file():
+            conf = yaml.safe_load((run_dir / CONFIG).read_text()) or {}
+        trained_for = conf.get("env_id")
+        if env_id is not None and trained_for is not None and trained_for != env_id:
+            raise AgentLoadError(f"{model_path} was trained for {trained_for!r}, not {env_id!r}")
+        algos = [conf["algo"]] if "algo" in conf else ["ppo", "sac"]
+        if not zipfile.is_zipfile(model_path):
+            raise AgentLoadError(f"{model_path} is not a valid SB3 model file (not a zip)")
+        model, errors = None, []
+        for algo in algos:
+            try:
+                model = algo_class(algo).load(model_path, device="cpu")
+                break
+            except Exception as exc:  # noqa: BLE001  (report every failure below)
+                errors.append(f"{algo}: {exc}")
+        if model is None:
+            raise AgentLoadError(f"{model_path} could not be loaded: {'; '.join(errors)}")
+        norm_path = model_path.parent / NORM
+        obs_norm = None
+        if norm_path.is_file():
+            try:
+                with open(norm_path, "rb") as f:
+                    obs_norm = pickle.load(f)
+            except Exception as exc:  # noqa: BLE001
+                raise AgentLoadError(f"{norm_path} is corrupt: {exc}") from exc
+            if not getattr(obs_norm, "norm_obs", False):
+                obs_norm = None
+        agent = cls(model, obs_norm, trained_for, name or conf.get("algo", "learned"))
+        if env_id is not None:
+            agent.check_env(env_id)
+        return agent
+
+    def check_env(self, env_id: str) -> None:
+        """Refuse an env whose observation or action shape the model was not built for."""
+        import gymnasium as gym
+
+        env = gym.make(env_id)
+        for what, mine, theirs in (("observation", self.model.observation_space,
+                                    env.observation_space),
+                                   ("action", self.model.action_space, env.action_space)):
+            if mine.shape != theirs.shape:
+                raise AgentLoadError(f"model {what} shape {mine.shape} does not match "
+                                     f"{env_id}'s {theirs.shape}: trained for another env")
+        env.close()

@@ -1,0 +1,51 @@
+"""Agents by name: the analytic baselines, the shipped policies, or a run folder / model file.
+
+Shipped policies live in `policies/<algo>/<env name>/` (e.g. `policies/ppo/Hover-v0/`), each a
+run folder written by `train.py` (see `agents/training.py`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import gymnasium as gym
+
+import quad_env
+
+from .analytic import AGENTS
+from .learned import AgentLoadError, LearnedAgent
+
+POLICY_DIR = Path(__file__).resolve().parent.parent / "policies"
+LEARNED = ("ppo", "sac")
+NAMES = tuple(AGENTS) + LEARNED
+
+
+def shipped_policy(algo: str, env_id: str) -> Path:
+    return POLICY_DIR / algo / env_id.split("/")[-1]
+
+
+def check_env_id(env_id: str) -> None:
+    if env_id not in quad_env.ENVS:
+        raise ValueError(f"unknown env {env_id!r}; expected one of {sorted(quad_env.ENVS)}")
+
+
+def load_agent(spec: str, env_id: str, vehicle: str = "ae352"):
+    """An agent with SB3's predict for `env_id`: a name in NAMES or a path."""
+    check_env_id(env_id)
+    if spec in AGENTS:
+        env = gym.make(env_id, vehicle=vehicle)
+        agent = AGENTS[spec].for_env(env)
+        env.close()
+        return agent
+    if spec in LEARNED:
+        path = shipped_policy(spec, env_id)
+        if not path.exists():
+            raise AgentLoadError(f"no shipped {spec} policy for {env_id} (expected {path}); "
+                                 f"train one with: python train.py --algo {spec} --env {env_id} "
+                                 f"--run-dir {path.relative_to(POLICY_DIR.parent)}")
+        return LearnedAgent.load(path, env_id, name=spec)
+    path = Path(spec)
+    if not path.exists():
+        raise AgentLoadError(f"unknown agent {spec!r}: expected one of {list(NAMES)} or an "
+                             f"existing run folder or model file")
+    return LearnedAgent.load(path, env_id, name=path.name if path.is_dir() else path.stem)

@@ -1,0 +1,208 @@
+"""Train SB3 PPO or SAC on a quad_env task: the natively batched env through the SB3 adapter.
+
+`train(...)` is what `train.py` calls. A run folder is self-describing:
+
+    config.yaml        algo, env id, seed and the resolved config block
+    meta.json          command lines, git commit, versions, seeds, steps, wall-clock, steps/s,
+                       status
+    model.zip          latest model (checkpoints, Ctrl-C, the end); vecnormalize.pkl beside it
+    replay_buffer.pkl  SAC, with --save-replay-buffer
+    best/              model and stats of the best evaluation (the shipped policy)
+    evaluations.csv    evaluation history (success rate, RMSE, return per profile)
+    tb/                TensorBoard logs
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import shlex
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import yaml
+
+from . import config as cfg
+from .callbacks import Checkpoint, Progress, SuccessEval, save_run_state
+from .learned import CONFIG, META, MODEL, NORM
+
+ACTIVATION_CLASSES = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU",
+                      "silu": "SiLU"}
+
+
+def git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
+                             cwd=Path(__file__).resolve().parent, timeout=10)
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
+                               capture_output=True, text=True,
+                               cwd=Path(__file__).resolve().parent, timeout=10).stdout.strip()
+        return out.stdout.strip() + ("-dirty" if dirty else "") if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def versions() -> dict:
+    import gymnasium
+    import stable_baselines3
+    import torch
+
+    return {"python": platform.python_version(), "numpy": np.__version__,
+            "gymnasium": gymnasium.__version__, "stable_baselines3": stable_baselines3.__version__,
+            "torch": torch.__version__, "machine": f"{platform.machine()} {platform.system()}",
+            "cpus": __import__("os").cpu_count()}
+
+
+def make_env(env_id: str, block: dict, seed: int):
+    """SB3 VecEnv of `n_envs` vehicles (VecMonitor, VecNormalize where configured)."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from quad_env.envs.sb3 import SB3VecEnv
+
+    kwargs = dict(block.get("env_kwargs", {}))
+    if "max_episode_steps" in block:
+        kwargs["max_episode_steps"] = block["max_episode_steps"]
+    try:
+        venv = SB3VecEnv.make(env_id, block["n_envs"], **kwargs)
+    except TypeError as exc:
+        raise cfg.ConfigError(f"env_kwargs {kwargs} not accepted by {env_id}: {exc}") from exc
+    venv.seed(seed)
+    venv = VecMonitor(venv)
+    norm = block.get("normalize", False)
+    if norm:
+        opts = {"norm_obs": True, "norm_reward": False}
+        opts.update(norm if isinstance(norm, dict) else {})
+        venv = VecNormalize(venv, **opts)
+    return venv
+
+
+def build_policy_kwargs(block: dict) -> dict:
+    import torch
+
+    pk = dict(block.get("policy_kwargs", {}))
+    if "activation_fn" in pk:
+        pk["activation_fn"] = getattr(torch.nn, ACTIVATION_CLASSES[pk["activation_fn"]])
+    return pk
+
+
+def hyperparameters(algo: str, block: dict) -> dict:
+    names = cfg.hyperparameter_names(algo)
+    hp = {k: v for k, v in block.items() if k in names}
+    if isinstance(hp.get("train_freq"), list):
+        hp["train_freq"] = tuple(hp["train_freq"])
+    return hp
+
+
+def default_run_dir(algo: str, env_id: str, seed: int) -> Path:
+    stamp = time.strftime("%Y%m%d-%H%M%S")
+    return Path("runs") / f"{algo}_{env_id.split('/')[-1]}_s{seed}_{stamp}"
+
+
+def _write_meta(run_dir: Path, meta: dict) -> None:
+    tmp = run_dir / (META + ".tmp")
+    tmp.write_text(json.dumps(meta, indent=2, default=str))
+    tmp.replace(run_dir / META)
+
+
+def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
+          n_timesteps: int | None = None, conf: str | None = None,
+          overrides: dict | None = None, run_dir: str | Path | None = None,
+          resume: str | Path | None = None, threads: int = 1, progress: bool = True,
+          save_replay_buffer: bool = False, argv: list[str] | None = None) -> Path:
+    """Train (or resume) one run; returns the run folder. Ctrl-C saves and re-raises."""
+    import torch
+
+    torch.set_num_threads(int(threads))  # small MLPs: 1 thread is fastest (38 s vs 1 s measured)
+    command = shlex.join(argv if argv is not None else sys.argv)
+    if resume is not None:
+        run_dir = Path(resume)
+        if not (run_dir / CONFIG).is_file() or not (run_dir / MODEL).is_file():
+            raise FileNotFoundError(f"--resume {str(run_dir)!r}: not a run folder with {CONFIG} "
+                                    f"and {MODEL}")
+        saved = yaml.safe_load((run_dir / CONFIG).read_text())
+        algo, env_id, seed = saved["algo"], saved["env_id"], saved["seed"]
+        block = saved["config"]
+        if n_timesteps is not None:
+            block["n_timesteps"] = int(n_timesteps)
+        meta = json.loads((run_dir / META).read_text())
+        save_replay_buffer = save_replay_buffer or meta.get("save_replay_buffer", False)
+    else:
+        if algo is None or env_id is None:
+            raise ValueError("algo and env_id are required unless resuming")
+        block = cfg.load(algo, env_id, conf, overrides)
+        if n_timesteps is not None:
+            if n_timesteps < 1:
+                raise cfg.ConfigError(f"--n-timesteps must be >= 1, got {n_timesteps}")
+            block["n_timesteps"] = int(n_timesteps)
+        run_dir = Path(run_dir) if run_dir is not None else default_run_dir(algo, env_id, seed)
+        if (run_dir / MODEL).exists():
+            raise FileExistsError(f"{run_dir} already holds a run; use --resume {run_dir} or "
+                                  f"another --run-dir")
+        run_dir.mkdir(parents=True, exist_ok=True)
+        (run_dir / CONFIG).write_text(yaml.safe_dump(
+            {"algo": algo, "env_id": env_id, "seed": seed, "conf_file": str(
+                conf or cfg.default_conf(algo)), "overrides": overrides or {}, "config": block},
+            sort_keys=False))
+        meta = {"algo": algo, "env_id": env_id, "seed": seed, "commands": [],
+                "git_commit": git_commit(), "versions": versions(), "wall_clock_s": 0.0,
+                "timesteps": 0, "save_replay_buffer": save_replay_buffer, "torch_threads": threads}
+    meta["commands"].append(command)
+    meta["status"] = "running"
+    _write_meta(run_dir, meta)
+
+    env = make_env(env_id, block, seed)
+    klass = cfg.algo_class(algo)
+    if resume is not None:
+        from stable_baselines3.common.vec_env import VecNormalize
+
+        if isinstance(env, VecNormalize) and (run_dir / NORM).is_file():
+            env = VecNormalize.load(str(run_dir / NORM), env.venv)
+        model = klass.load(run_dir / MODEL, env=env, device="cpu")
+        if (run_dir / "replay_buffer.pkl").is_file() and hasattr(model, "load_replay_buffer"):
+            model.load_replay_buffer(run_dir / "replay_buffer.pkl")
+    else:
+        model = klass(block["policy"], env, seed=seed, device="cpu", verbose=0,
+                      tensorboard_log=str(run_dir / "tb"),
+                      policy_kwargs=build_policy_kwargs(block), **hyperparameters(algo, block))
+    total = block["n_timesteps"]
+    remaining = total - model.num_timesteps
+    ev = block.get("eval", {})
+    evaluator = None
+    callbacks = []
+    if ev.get("n_episodes", 0) > 0:
+        evaluator = SuccessEval(env_id, run_dir, ev.get("freq", max(total // 10, 1)),
+                                ev["n_episodes"], ev.get("profiles", ["nominal"]),
+                                block.get("env_kwargs", {}))
+        callbacks.append(evaluator)
+    callbacks.append(Checkpoint(run_dir, block.get("checkpoint_freq", max(total // 10, 1)),
+                                save_replay_buffer))
+    callbacks.append(Progress(total, evaluator, progress))
+    t0, steps0 = time.time(), model.num_timesteps
+    status = "done"
+    try:
+        if remaining > 0:
+            model.learn(remaining, callback=callbacks, reset_num_timesteps=resume is None,
+                        tb_log_name="tb", progress_bar=False)
+        if evaluator is not None:
+            evaluator.evaluate()  # the final policy competes for best/ too
+    except KeyboardInterrupt:
+        status = "interrupted"
+        raise
+    finally:
+        save_run_state(model, run_dir, save_replay_buffer)
+        wall = time.time() - t0
+        meta["wall_clock_s"] = round(meta["wall_clock_s"] + wall, 1)
+        meta["timesteps"] = int(model.num_timesteps)
+        meta["steps_per_s_last_part"] = round((model.num_timesteps - steps0) / max(wall, 1e-9))
+        meta["status"] = status if model.num_timesteps >= total or status != "done" else "done"
+        if evaluator is not None and np.isfinite(evaluator.best[0]):
+            meta["best_eval"] = {"success": evaluator.best[0], "pos_rmse": -evaluator.best[1]}
+        _write_meta(run_dir, meta)
+        env.close()
+        if status == "interrupted":
+            print(f"\ninterrupted at {model.num_timesteps} steps; saved to {run_dir}\n"
+                  f"resume with: python train.py --resume {run_dir}", file=sys.stderr)
+    return run_dir

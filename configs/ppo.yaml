@@ -1,0 +1,44 @@
+# PPO hyperparameters per env id (rl-zoo style). Keys: agents/config.py. Blocks starting with
+# "_" only hold shared settings for the YAML anchors.
+_base: &base
+  policy: MlpPolicy
+  n_envs: 64
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  n_steps: 128            # 64 x 128 = 8192 steps per update
+  batch_size: 2048
+  n_epochs: 5
+  learning_rate: !!float 5e-4
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch: {pi: [64, 64], vf: [128, 128]}
+    activation_fn: tanh
+    log_std_init: -2.0    # rotor-speed actions: std 1 flips the vehicle at once
+  env_kwargs: {profile: perturbed}   # train under the perturbations (domain randomisation)
+  eval: {n_episodes: 16, profiles: [nominal, perturbed]}
+
+quad_env/Hover-v0:
+  <<: *base
+  n_timesteps: !!float 1.2e6
+  max_episode_steps: 500  # 10 s episodes from random starts; evaluated over the full 120 s
+  eval: {freq: 300000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 200000
+
+quad_env/Circle-v0:
+  <<: *base
+  n_timesteps: !!float 5e6
+  max_episode_steps: 750
+  env_kwargs: {profile: perturbed, random_start_time: true}
+  eval: {freq: 1000000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 500000
+
+quad_env/Maneuver-v0:
+  <<: *base
+  n_timesteps: !!float 3e7
+  max_episode_steps: 1500
+  env_kwargs: {profile: perturbed, random_start_time: true}
+  eval: {freq: 3000000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 2000000

@@ -1,0 +1,229 @@
+"""Episodes to rerun (.rrd) recordings: a function for episode logs and a Gymnasium wrapper.
+
+`write_rrd(log, path, ...)` writes one episode from its per-step arrays (the keys of
+`EPISODE_KEYS`; `RerunRecorder` and `agents.evaluation.EpisodeLog` produce them) with its own
+`rerun.RecordingStream` (never the global one), columnar (`send_columns`), so a 6000-step
+episode takes a fraction of a second. Open a file with `rerun path/to/episode.rrd`.
+
+Entities (world z-up, metres, the timelines `step` and `sim_time` [s]):
+
+    /world/vehicle                 pose (Transform3D, quaternion xyzw as rerun wants)
+    /world/vehicle/arms, /heading  the "+" airframe and a nose arrow (static, body frame)
+    /world/vehicle/rotors          the four rotors, coloured blue (stopped) to red (omega_max)
+    /world/trail                   the path flown so far (every TRAIL_EVERY steps)
+    /world/reference, /waypoints, /pad   the task's reference path, phase end points, landing pad
+    /errors/position, /errors/yaw_deg, /errors/pos_xyz   tracking errors [m, deg, m]
+    /attitude/roll_deg, /pitch_deg, /yaw_deg
+    /rotors/commanded, /rotors/actual   rotor speeds [rad/s] (4 series each)
+    /thrust                        collective thrust [N]
+    /reward/<term>                 reward components
+    /energy_wh                     battery energy used [Wh]
+    /phase                         the reference phase as text
+"""
+
+from __future__ import annotations
+
+import uuid
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+
+from . import energy
+from .dynamics.layout import OMEGA, POS, QUAT, ROTOR, VEL
+from .envs.core import REWARD_KEYS
+from .rotations import quat_to_euler_zyx
+
+EPISODE_KEYS = ("t", "pos_w", "vel_w", "quat_wxyz", "omega_b", "rotor_speed", "rotor_cmd",
+                "pos_err", "yaw_err", "phase") + tuple("reward_" + k for k in REWARD_KEYS)
+TRAIL_EVERY = 5
+ROTOR_COLOURS = ("1", "2", "3", "4")
+
+
+def _speed_colours(w, w_max):
+    """RGBA per rotor: blue at rest to red at omega_max."""
+    x = np.clip(w / w_max, 0.0, 1.0)
+    rgb = np.stack([255 * x, 60 + 0 * x, 255 * (1 - x)], axis=-1)
+    return np.concatenate([rgb, np.full(x.shape + (1,), 255.0)], axis=-1).astype(np.uint8)
+
+
+def blueprint():
+    import rerun.blueprint as rrb
+
+    return rrb.Blueprint(rrb.Horizontal(
+        rrb.Spatial3DView(origin="/world", name="3D"),
+        rrb.Vertical(
+            rrb.TimeSeriesView(origin="/errors", name="tracking errors"),
+            rrb.TimeSeriesView(origin="/rotors", name="rotor speeds [rad/s]"),
+            rrb.TimeSeriesView(origin="/attitude", name="attitude [deg]"),
+            rrb.TimeSeriesView(origin="/reward", name="reward terms"),
+            rrb.Horizontal(rrb.TimeSeriesView(contents=["/thrust", "/energy_wh"],
+                                              name="thrust [N], energy [Wh]"),
+                           rrb.TextLogView(origin="/phase", name="phase")),
+        ), column_shares=[3, 2]))
+
+
+def write_rrd(log: dict, path: str | Path, *, params, reference, task_name: str = "",
+              recording_id: str | None = None) -> Path:
+    """Write one episode (dict of per-step arrays, row 0 = the start) to `path`."""
+    import rerun as rr
+
+    missing = [k for k in EPISODE_KEYS if k not in log]
+    if missing:
+        raise ValueError(f"episode log lacks {missing}")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    rec = rr.RecordingStream("quad_env", recording_id=recording_id or str(uuid.uuid4()))
+    rec.save(path, default_blueprint=blueprint())
+    n = len(log["t"])
+    steps = np.arange(n)
+    t = np.asarray(log["t"], dtype=float)
+    times = [rr.TimeColumn("step", sequence=steps), rr.TimeColumn("sim_time", duration=t)]
+    later = [rr.TimeColumn("step", sequence=steps[1:]),
+             rr.TimeColumn("sim_time", duration=t[1:])]
+
+    # static scene: frame, airframe, reference, waypoints, pad, series names
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    arm = params.arm_length
+    tips = params.rotor_positions
+    rec.log("world/vehicle/arms", rr.LineStrips3D([[tips[0], tips[2]], [tips[1], tips[3]]],
+                                                  colors=[200, 200, 200], radii=0.006),
+            static=True)
+    rec.log("world/vehicle/heading", rr.Arrows3D(origins=[[0, 0, 0]], vectors=[[arm, 0, 0]],
+                                                 colors=[255, 200, 0]), static=True)
+    t_ref = np.linspace(0.0, max(t[-1], 1e-3), 400)
+    ref = reference.sample(t_ref)
+    rec.log("world/reference", rr.LineStrips3D([ref.pos], colors=[0, 200, 0], radii=0.004),
+            static=True)
+    starts = getattr(reference, "starts", None)
+    if starts is not None:
+        ends = reference.sample(np.asarray(starts[1:]))
+        rec.log("world/waypoints", rr.Points3D(ends.pos, radii=0.03, colors=[0, 160, 255],
+                                               labels=list(reference.phase_names)), static=True)
+        pad = ends.pos[-1] * np.array([1.0, 1.0, 0.0])
+        rec.log("world/pad", rr.Boxes3D(centers=[pad], half_sizes=[[0.1, 0.1, 0.002]],
+                                        colors=[255, 255, 255]), static=True)
+    rec.log("rotors/commanded", rr.SeriesLines(names=[f"cmd {i}" for i in ROTOR_COLOURS]),
+            static=True)
+    rec.log("rotors/actual", rr.SeriesLines(names=[f"rotor {i}" for i in ROTOR_COLOURS]),
+            static=True)
+    rec.log("errors/pos_xyz", rr.SeriesLines(names=["x", "y", "z"]), static=True)
+
+    # per step
+    pos = np.asarray(log["pos_w"], dtype=float)
+    quat = np.asarray(log["quat_wxyz"], dtype=float)
+    rec.send_columns("world/vehicle", indexes=times, columns=rr.Transform3D.columns(
+        translation=pos, quaternion=quat[:, [1, 2, 3, 0]]))
+    w = np.asarray(log["rotor_speed"], dtype=float)
+    rec.send_columns("world/vehicle/rotors", indexes=times, columns=rr.Points3D.columns(
+        positions=np.tile(tips, (n, 1)), colors=_speed_colours(w, params.omega_max).reshape(-1, 4),
+        radii=np.full(4 * n, 0.05)).partition([4] * n))
+    for k in range(0, n, TRAIL_EVERY):
+        rec.set_time("step", sequence=int(k))
+        rec.set_time("sim_time", duration=float(t[k]))
+        rec.log("world/trail", rr.LineStrips3D([pos[:k + 1:TRAIL_EVERY]], colors=[255, 120, 0],
+                                               radii=0.003))
+    ref_now = reference.sample(t)
+    scalars = {
+        "errors/position": np.asarray(log["pos_err"], dtype=float),
+        "errors/yaw_deg": np.degrees(np.asarray(log["yaw_err"], dtype=float)),
+        "thrust": params.k_thrust * np.sum(w**2, axis=1),
+        "energy_wh": np.concatenate([[0.0], np.cumsum(
+            energy.electrical_power(params, w[1:]) * np.diff(t) / 3600.0)]),
+    }
+    euler = quat_to_euler_zyx(quat)  # (roll, pitch, yaw)
+    for i, name in enumerate(("roll_deg", "pitch_deg", "yaw_deg")):
+        scalars[f"attitude/{name}"] = np.degrees(euler[:, i])
+    for name, values in scalars.items():
+        first = 1 if name == "errors/yaw_deg" else 0  # no yaw error before the first step
+        rec.send_columns(name, indexes=times if first == 0 else later,
+                         columns=rr.Scalars.columns(scalars=values[first:]))
+    rec.send_columns("errors/pos_xyz", indexes=times, columns=rr.Scalars.columns(
+        scalars=(pos - ref_now.pos).reshape(-1)).partition([3] * n))
+    rec.send_columns("rotors/actual", indexes=times, columns=rr.Scalars.columns(
+        scalars=w.reshape(-1)).partition([4] * n))
+    cmd = np.asarray(log["rotor_cmd"], dtype=float)[1:]
+    rec.send_columns("rotors/commanded", indexes=later, columns=rr.Scalars.columns(
+        scalars=cmd.reshape(-1)).partition([4] * (n - 1)))
+    for k in REWARD_KEYS:
+        rec.send_columns(f"reward/{k}", indexes=later, columns=rr.Scalars.columns(
+            scalars=np.asarray(log["reward_" + k], dtype=float)[1:]))
+    phase = np.asarray(log["phase"], dtype=int)
+    change = np.flatnonzero(np.diff(phase, prepend=-1) != 0)
+    names = reference.phase_names
+    rec.send_columns("phase", indexes=[rr.TimeColumn("step", sequence=steps[change]),
+                                       rr.TimeColumn("sim_time", duration=t[change])],
+                     columns=rr.TextLog.columns(text=[f"{task_name}: {names[p]}"
+                                                      for p in phase[change]]))
+    rec.flush()
+    rec.disconnect()
+    return path
+
+
+class RerunRecorder(gym.Wrapper):
+    """Record every `every`-th episode of a single quad_env env to `folder/episode_<k>.rrd`.
+
+    Works on any wrapper stack over `QuadEnv`. The recording stream is created per file and
+    never kept, so the wrapper pickles (and unpickles into a recorder that goes on writing).
+    """
+
+    def __init__(self, env, folder: str | Path, every: int = 1, prefix: str = "episode"):
+        super().__init__(env)
+        if every < 1:
+            raise ValueError(f"every must be >= 1, got {every!r}")
+        self.folder, self.every, self.prefix = Path(folder), int(every), prefix
+        self.episode = -1
+        self.log: dict | None = None
+        self.paths: list[Path] = []
+
+    def _core(self):
+        return self.env.unwrapped.core
+
+    def _row(self, cmd, info):
+        core = self._core()
+        s = core.state[0]
+        self.log["t"].append(float(core.t[0]))
+        for key, sl in (("pos_w", POS), ("vel_w", VEL), ("quat_wxyz", QUAT), ("omega_b", OMEGA),
+                        ("rotor_speed", ROTOR)):
+            self.log[key].append(s[sl].copy())
+        self.log["rotor_cmd"].append(np.asarray(cmd, dtype=float))
+        self.log["pos_err"].append(float(info.get("pos_err", np.linalg.norm(
+            s[POS] - core.task.reference.sample(core.t[:1]).pos[0]))))
+        self.log["yaw_err"].append(float(info.get("yaw_err", 0.0)))
+        self.log["phase"].append(int(info.get("phase", 0)))
+        for k in REWARD_KEYS:
+            self.log["reward_" + k].append(float(info.get("reward_" + k, 0.0)))
+
+    def reset(self, **kwargs):
+        self._flush()
+        obs, info = self.env.reset(**kwargs)
+        self.episode += 1
+        self.log = {k: [] for k in EPISODE_KEYS} if self.episode % self.every == 0 else None
+        if self.log is not None:
+            self._row(np.full(4, np.nan), {})
+        return obs, info
+
+    def step(self, action):
+        cmd = None
+        if self.log is not None:
+            cmd = self._core().action_to_rotor_speed(np.asarray(action, np.float64).reshape(4))
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if self.log is not None:
+            self._row(cmd, info)
+            if terminated or truncated:
+                self._flush()
+        return obs, reward, terminated, truncated, info
+
+    def _flush(self):
+        if self.log is not None and len(self.log["t"]) > 1:
+            core = self._core()
+            path = self.folder / f"{self.prefix}_{self.episode:04d}.rrd"
+            write_rrd({k: np.asarray(v) for k, v in self.log.items()}, path,
+                      params=core.params, reference=core.task.reference,
+                      task_name=core.task.name)
+            self.paths.append(path)
+        self.log = None
+
+    def close(self):
+        self._flush()
+        super().close()

@@ -1,0 +1,178 @@
+"""evaluate.py outputs agree with direct rollouts; rerun recordings read back; clear errors."""
+
+import csv
+import json
+import pickle
+import subprocess
+import sys
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from agents.analytic import FeedForwardAgent, GeometricAgent
+from agents.evaluation import run_episodes
+from agents.loading import POLICY_DIR
+from quad_env.recording import RerunRecorder, write_rrd
+
+ROOT = Path(__file__).resolve().parent.parent
+IDS = ["quad_env/Hover-v0", "quad_env/Circle-v0", "quad_env/Maneuver-v0"]
+
+
+def evaluate(*args, timeout=600):
+    return subprocess.run([sys.executable, str(ROOT / "evaluate.py"), "--no-progress", *args],
+                          capture_output=True, text=True, timeout=timeout, cwd=ROOT)
+
+
+def direct_rollout(agent, env_id, seed, profile="nominal"):
+    """One episode on the single env (gymnasium.make: PassiveEnvChecker, TimeLimit)."""
+    env = gym.make(env_id, profile=profile)
+    obs, _ = env.reset(seed=seed)
+    state, start, ret = None, True, 0.0
+    while True:
+        action, state = agent.predict(obs, state=state, episode_start=np.array([start]))
+        start = False
+        obs, r, term, trunc, info = env.step(action)
+        ret += r
+        if term or trunc:
+            return info, ret
+
+
+def read_rrd(path):
+    from rerun.chunk import RrdReader
+
+    chunks = RrdReader(str(path)).stream().to_chunks()
+    out = {}
+    for c in chunks:
+        out.setdefault(c.entity_path, []).append(c)
+    return out
+
+
+def column(chunks, name):
+    vals, steps = [], []
+    for c in chunks:
+        if c.is_static:
+            continue
+        batch = c.to_record_batch()
+        steps += batch.column("step").to_pylist()
+        vals += batch.column(name).to_pylist()
+    order = np.argsort(steps)
+    return np.array(steps)[order], [vals[i] for i in order]
+
+
+SHIPPED_PPO = (POLICY_DIR / "ppo" / "Hover-v0" / "config.yaml").is_file()
+
+
+def test_evaluate_writes_everything_and_agrees_with_direct_rollouts(tmp_path):
+    agents = ["feedforward", "feedback"] + (["ppo"] if SHIPPED_PPO else [])
+    out = tmp_path / "ev"
+    r = evaluate("--agent", *agents, "--episodes", "1", "--profile", "perturbed", "--seed", "7",
+                 "--out", str(out))
+    assert r.returncode == 0, r.stderr
+    assert "| env | profile | agent |" in r.stdout and str(out) in r.stdout
+    data = json.loads((out / "results.json").read_text())
+    rows = list(csv.DictReader(open(out / "results.csv")))
+    assert len(rows) == len(data["episodes"]) == 3 * len(agents)
+    for col in ("agent", "env_id", "profile", "seed", "success", "pos_rmse", "max_pos_err",
+                "touchdown_speed", "energy_wh", "return", "steps"):
+        assert col in rows[0]
+    for env_id in IDS:
+        name = env_id.split("/")[-1]
+        assert (out / "plots" / f"{name}_perturbed.png").stat().st_size > 10_000
+        for agent in agents:
+            assert (out / "recordings" / name / f"{agent}_perturbed_seed7.rrd").is_file()
+    assert (out / "summary.md").read_text().count("| perturbed |") == 3 * len(agents)
+    # the JSON's metrics are those of a direct rollout of the env with the same seed
+    from agents.loading import load_agent
+
+    for ep in data["episodes"]:
+        agent = load_agent(ep["agent"], ep["env_id"])
+        info, ret = direct_rollout(agent, ep["env_id"], ep["seed"], "perturbed")
+        assert ep["success"] == info["is_success"]
+        assert ep["steps"] == info["episode_steps"]
+        for key, direct in (("pos_rmse", info["pos_rmse"]), ("max_pos_err", info["max_pos_err"]),
+                            ("energy_wh", info["energy_wh"]), ("return", ret)):
+            assert ep[key] == pytest.approx(direct, rel=1e-6, abs=1e-9), (ep["agent"], key)
+        if ep["env_id"].endswith("Maneuver-v0") and info["has_touchdown"]:
+            assert ep["touchdown_speed"] == pytest.approx(info["touchdown_speed_final"])
+        else:
+            assert ep["touchdown_speed"] is None or ep["env_id"].endswith("Maneuver-v0")
+
+
+def test_evaluate_errors_are_clear(tmp_path):
+    r = evaluate("--agent", "nobody", "--env", IDS[0], "--episodes", "1")
+    assert r.returncode == 2 and "nobody" in r.stderr and "feedforward" in r.stderr
+    corrupt = tmp_path / "model.zip"
+    corrupt.write_bytes(b"not a zip")
+    r = evaluate("--agent", str(corrupt), "--env", IDS[0], "--episodes", "1")
+    assert r.returncode == 2 and "not a valid SB3 model" in r.stderr
+    r = evaluate("--env", "quad_env/Nope-v0")
+    assert r.returncode == 2 and "Nope-v0" in r.stderr
+    r = evaluate("--episodes", "0")
+    assert r.returncode == 2 and "--episodes" in r.stderr
+
+
+@pytest.mark.skipif(not SHIPPED_PPO, reason="no shipped PPO hover policy")
+def test_a_model_for_another_env_is_refused():
+    r = evaluate("--agent", str(POLICY_DIR / "ppo" / "Hover-v0"), "--env", IDS[2],
+                 "--episodes", "1")
+    assert r.returncode == 2 and "trained for 'quad_env/Hover-v0'" in r.stderr
+
+
+def test_recording_reads_back_with_the_episode_log(tmp_path):
+    env = gym.make(IDS[2])
+    res = run_episodes(GeometricAgent.for_env(env), IDS[2], 1, profile="perturbed", log=True)
+    log = res.logs[0].arrays()
+    steps = res.episodes[0]["episode_steps"]
+    assert len(log["t"]) == steps + 1
+    core = env.unwrapped.core
+    path = write_rrd(log, tmp_path / "ep.rrd", params=core.params,
+                     reference=core.task.reference, task_name="maneuver")
+    ents = read_rrd(path)
+    for e in ("/world/vehicle", "/world/vehicle/rotors", "/world/vehicle/arms",
+              "/world/vehicle/heading", "/world/trail", "/world/reference", "/world/waypoints",
+              "/world/pad", "/errors/position", "/errors/yaw_deg", "/rotors/commanded",
+              "/rotors/actual", "/thrust", "/energy_wh", "/phase", "/attitude/roll_deg",
+              "/reward/position", "/reward/terminal"):
+        assert e in ents, e
+    for e in ("/world/vehicle", "/errors/position", "/rotors/actual"):
+        s, _ = column(ents[e], "step")
+        assert len(s) == steps + 1 and s[0] == 0 and s[-1] == steps  # start + every step
+    s, vals = column(ents["/errors/position"], "Scalars:scalars")
+    np.testing.assert_array_equal(np.array(vals)[:, 0], log["pos_err"])
+    s, vals = column(ents["/rotors/commanded"], "Scalars:scalars")
+    assert len(s) == steps
+    np.testing.assert_array_equal(np.array(vals), log["rotor_cmd"][1:])
+    s, vals = column(ents["/reward/position"], "Scalars:scalars")
+    np.testing.assert_array_equal(np.array(vals)[:, 0], log["reward_position"][1:])
+    s, vals = column(ents["/world/vehicle"], "Transform3D:translation")
+    # rerun stores positions as float32
+    np.testing.assert_array_equal(np.array(vals)[:, 0], log["pos_w"].astype(np.float32))
+    assert sum(c.num_rows for c in ents["/phase"]) == len(np.unique(log["phase"]))
+
+
+def test_recording_wrapper_records_every_episode_and_survives_pickling(tmp_path):
+    env = RerunRecorder(gym.make(IDS[0], max_episode_steps=20), tmp_path / "rec")
+    agent = FeedForwardAgent.for_env(env)
+
+    def episode(e, seed=None):
+        obs, _ = e.reset(seed=seed)
+        state, k = None, 0
+        while True:
+            a, state = agent.predict(obs, state)
+            obs, r, term, trunc, info = e.step(a)
+            k += 1
+            if term or trunc:
+                return k
+
+    assert episode(env, 0) == 20
+    clone = pickle.loads(pickle.dumps(env))
+    assert episode(clone, 1) == 20
+    clone.close()
+    env.close()
+    assert [p.name for p in env.paths] == ["episode_0000.rrd"]
+    assert [p.name for p in clone.paths] == ["episode_0000.rrd", "episode_0001.rrd"]
+    ents = read_rrd(clone.paths[1])
+    s, _ = column(ents["/errors/position"], "Scalars:scalars")
+    assert len(s) == 21

@@ -1,0 +1,134 @@
+"""train.py end to end with tiny budgets: run folders, resume, Ctrl-C, config errors, and the
+shipped policies."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from agents import config as cfg
+from agents.evaluation import run_episodes
+from agents.learned import LearnedAgent
+from agents.loading import POLICY_DIR, load_agent
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = {
+    "ppo": ["n_envs=4", "n_steps=64", "batch_size=128", "n_epochs=1", "max_episode_steps=100",
+            "eval.n_episodes=2", "eval.freq=256", "checkpoint_freq=256"],
+    "sac": ["n_envs=4", "learning_starts=64", "batch_size=64", "buffer_size=2000",
+            "max_episode_steps=100", "eval.n_episodes=2", "eval.freq=256",
+            "checkpoint_freq=256"],
+}
+
+
+def train(*args, timeout=300, **kw):
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    return subprocess.run([sys.executable, str(ROOT / "train.py"), "--no-progress", *args],
+                          capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env,
+                          **kw)
+
+
+def tiny(algo, run_dir, steps=512, env_id="quad_env/Hover-v0"):
+    return train("--algo", algo, "--env", env_id, "--n-timesteps", str(steps), "--run-dir",
+                 str(run_dir), "--set", *TINY[algo])
+
+
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_tiny_run_writes_a_loadable_self_describing_folder_and_resumes(algo, tmp_path):
+    run = tmp_path / "run"
+    r = tiny(algo, run)
+    assert r.returncode == 0, r.stderr
+    for name in ("config.yaml", "meta.json", "model.zip", "vecnormalize.pkl", "evaluations.csv",
+                 "best/model.zip", "best/vecnormalize.pkl"):
+        assert (run / name).is_file(), name
+    assert any((run / "tb").rglob("events.out.tfevents*"))
+    meta = json.loads((run / "meta.json").read_text())
+    conf = yaml.safe_load((run / "config.yaml").read_text())
+    assert meta["status"] == "done" and meta["timesteps"] >= 512
+    assert meta["git_commit"] and meta["wall_clock_s"] > 0 and meta["steps_per_s_last_part"] > 0
+    assert conf["algo"] == algo and conf["env_id"] == "quad_env/Hover-v0" and conf["seed"] == 0
+    assert conf["config"]["n_envs"] == 4  # the --set override is in the resolved config
+    agent = LearnedAgent.load(run, "quad_env/Hover-v0")
+    assert agent.obs_norm is not None  # normalisation statistics travel with the model
+    res = run_episodes(agent, "quad_env/Hover-v0", 1, max_episode_steps=50)
+    assert res.episodes[0]["episode_steps"] <= 50
+    # resume to a larger budget: same folder, the step count goes on
+    r2 = train("--resume", str(run), "--n-timesteps", "1024")
+    assert r2.returncode == 0, r2.stderr
+    meta2 = json.loads((run / "meta.json").read_text())
+    assert meta2["timesteps"] >= 1024 and len(meta2["commands"]) == 2
+    assert meta2["wall_clock_s"] > meta["wall_clock_s"]
+
+
+def test_sigint_leaves_a_loadable_checkpoint_and_a_resume_hint(tmp_path):
+    run = tmp_path / "run"
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "--no-progress", "--algo",
+                             "ppo", "--env", "quad_env/Hover-v0", "--n-timesteps", "10000000",
+                             "--run-dir", str(run), "--set", *TINY["ppo"][:5]],
+                            cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.time() + 120
+    while time.time() < deadline and not list((run / "tb").rglob("events.out.tfevents*")):
+        time.sleep(0.5)
+    time.sleep(3.0)  # well inside model.learn
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert f"python train.py --resume {run}" in err
+    meta = json.loads((run / "meta.json").read_text())
+    assert meta["status"] == "interrupted" and 0 < meta["timesteps"] < 10_000_000
+    agent = LearnedAgent.load(run, "quad_env/Hover-v0", prefer_best=False)
+    assert agent.model.num_timesteps == meta["timesteps"]
+
+
+def test_bad_config_key_type_and_env_fail_with_their_names(tmp_path):
+    r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(tmp_path / "a"),
+              "--set", "bogus_key=1")
+    assert r.returncode == 2 and "bogus_key" in r.stderr and "ppo.yaml" in r.stderr
+    r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(tmp_path / "b"),
+              "--set", "n_envs=many")
+    assert r.returncode == 2 and "'n_envs'" in r.stderr and "many" in r.stderr
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("quad_env/Nope-v0:\n  n_envs: 1\n")
+    r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--conf", str(bad))
+    assert r.returncode == 2 and "Nope-v0" in r.stderr and "bad.yaml" in r.stderr
+    bad.write_text("quad_env/Hover-v0:\n  n_envs: 2\n  n_timesteps: 10\n  policy: MlpPolicy\n"
+                   "  policy_kwargs: {activation_fn: swish}\n")
+    with pytest.raises(cfg.ConfigError, match="activation_fn.*swish"):
+        cfg.load("ppo", "quad_env/Hover-v0", bad)
+    with pytest.raises(cfg.ConfigError, match="eval.nope"):
+        cfg.load("ppo", "quad_env/Hover-v0", None, {"eval": {"nope": 1}})
+
+
+def test_shipped_configs_load_for_every_env():
+    import quad_env
+
+    for algo in cfg.ALGOS:
+        for env_id in quad_env.ENVS:
+            block = cfg.load(algo, env_id)
+            assert block["n_timesteps"] > 0 and block["eval"]["n_episodes"] > 0
+
+
+SHIPPED = sorted(p for p in POLICY_DIR.glob("*/*") if (p / "config.yaml").is_file())
+
+
+@pytest.mark.parametrize("folder", SHIPPED, ids=[f"{p.parent.name}-{p.name}" for p in SHIPPED])
+def test_shipped_policy_loads_and_flies_one_deterministic_episode(folder):
+    conf = yaml.safe_load((folder / "config.yaml").read_text())
+    env_id = conf["env_id"]
+    agent = load_agent(conf["algo"], env_id)
+    res = run_episodes(agent, env_id, 1, seed=0)
+    ep = res.episodes[0]
+    meta = json.loads((folder / "meta.json").read_text())
+    assert meta["status"] == "done"
+    assert np.isfinite(ep["pos_rmse"]) and ep["episode_steps"] > 0
+    if meta.get("best_eval", {}).get("success", 0) >= 0.9:
+        assert ep["is_success"], ep  # a policy shipped as successful flies seed 0

@@ -1,0 +1,59 @@
+"""Train an SB3 PPO or SAC policy on a quad_env task from the YAML configs.
+
+    python train.py --algo ppo --env quad_env/Hover-v0 [--seed N] [--n-timesteps N]
+        [--conf FILE] [--set key=value ...] [--run-dir DIR] [--resume RUN_DIR]
+
+Run folder layout: `agents/training.py`. Ctrl-C saves the model and statistics and prints the
+resume command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from agents import config as cfg
+from agents.training import train
+
+
+def parse(argv):
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    p.add_argument("--algo", choices=cfg.ALGOS, help="algorithm")
+    p.add_argument("--env", help="env id, e.g. quad_env/Hover-v0")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--n-timesteps", type=int, help="total env steps (overrides the config)")
+    p.add_argument("--conf", help="YAML config (default configs/<algo>.yaml)")
+    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+                   help="override config keys (dotted for nested, values as YAML)")
+    p.add_argument("--run-dir", help="run folder (default runs/<algo>_<env>_s<seed>_<time>)")
+    p.add_argument("--resume", metavar="RUN_DIR", help="continue an earlier run")
+    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
+    p.add_argument("--save-replay-buffer", action="store_true", help="SAC: keep the buffer")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    a = p.parse_args(argv)
+    if a.resume is None and (a.algo is None or a.env is None):
+        p.error("--algo and --env are required (or --resume RUN_DIR)")
+    if a.threads < 1:
+        p.error(f"--threads must be >= 1, got {a.threads}")
+    return a
+
+
+def main(argv=None) -> int:
+    argv = sys.argv[1:] if argv is None else argv
+    a = parse(argv)
+    try:
+        run = train(a.algo, a.env, seed=a.seed, n_timesteps=a.n_timesteps, conf=a.conf,
+                    overrides=cfg.parse_set(a.set), run_dir=a.run_dir, resume=a.resume,
+                    threads=a.threads, progress=not a.no_progress,
+                    save_replay_buffer=a.save_replay_buffer, argv=["train.py", *argv])
+    except (cfg.ConfigError, FileExistsError, FileNotFoundError) as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        return 130
+    print(f"run folder: {run}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
