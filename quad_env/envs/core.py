@@ -21,7 +21,8 @@ from .profiles import Profile, resolve
 # more than zero and crashing early never pays (docs in the env docstring).
 W_POS, SCALE_POS = 1.0, 0.25  # exp(-|e_p| / 0.25 m)
 W_VEL, SCALE_VEL = 0.3, 0.5  # exp(-|e_v| / 0.5 m/s)
-W_HEAD, SCALE_YAW = 0.4, 0.35  # exp(-|e_yaw| / 0.35 rad): peaked, so holding heading pays
+# heading: half peaked (holding heading pays), half (1 + cos) / 2 (a gradient from any error)
+W_HEAD, SCALE_YAW = 0.4, 0.35
 W_ALIVE = 0.2
 W_RATE, RATE_CAP = 0.02, 0.05  # -min(0.02 |omega|^2, 0.05)
 W_EFFORT, EFFORT_CAP = 0.05, 0.05  # -min(0.05 mean(a_dev^2), 0.05)
@@ -84,6 +85,8 @@ class QuadCore:
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
         self.last_action = np.zeros((n, 4))
+        if task.phase_obs:  # the reference at every phase boundary (targets in the observation)
+            self._phase_ends = task.reference.sample(task.reference.starts)
         self._reset_metrics(np.ones(n, dtype=bool))
 
     # ---- spaces ------------------------------------------------------------------------------
@@ -92,7 +95,7 @@ class QuadCore:
         parts = [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, VEL_MAX), np.ones(9),
                  np.full(3, RATE_MAX), np.ones(4), np.ones(2)]
         for _ in self.task.preview_s:
-            parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX)]
+            parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.ones(2)]
         if self.task.phase_obs:
             parts += [np.ones(self.task.n_phases), np.full(3, POS_ERR_MAX), np.ones(2)]
         return -np.concatenate(parts).astype(np.float32)
@@ -254,7 +257,7 @@ class QuadCore:
         s_safe = np.where(finite[:, None], s, 0.0)
         if not np.all(finite):
             s_safe[~finite, 6] = 1.0
-        ref = task.reference.sample(self.t)
+        ref, previews = self._references()
         rot = quat_to_rotmat(s_safe[:, QUAT])
         yaw = np.arctan2(rot[:, 1, 0], rot[:, 0, 0])
         tilt = np.arccos(np.clip(rot[:, 2, 2], -1.0, 1.0))
@@ -283,7 +286,8 @@ class QuadCore:
         r = {
             "position": W_POS * np.exp(-err / SCALE_POS),
             "velocity": W_VEL * np.exp(-np.linalg.norm(e_vel, axis=1) / SCALE_VEL),
-            "heading": W_HEAD * np.exp(-np.abs(yaw_err) / SCALE_YAW),
+            "heading": W_HEAD * (0.5 * np.exp(-np.abs(yaw_err) / SCALE_YAW)
+                                + 0.25 * (1.0 + np.cos(yaw_err))),
             "alive": np.full(self.n, W_ALIVE),
             "rates": -np.minimum(W_RATE * np.sum(omega**2, axis=1), RATE_CAP),
             "effort": -np.minimum(W_EFFORT * np.mean(action_dev**2, axis=1), EFFORT_CAP),
@@ -311,7 +315,7 @@ class QuadCore:
                 "crashed": crashed, "landed": landed}
         for k in REWARD_KEYS:
             info["reward_" + k] = r[k]
-        obs = self._observe(s_safe, rot, yaw, e_pos, e_vel, yaw_err, ref, noise)
+        obs = self._observe(s_safe, rot, yaw, e_pos, e_vel, yaw_err, ref, previews, noise)
         return obs, reward, terminated, info
 
     def episode_summary(self, terminated: np.ndarray) -> dict[str, np.ndarray]:
@@ -327,7 +331,15 @@ class QuadCore:
                 "touchdown_speed_final": np.nan_to_num(self.m_touchdown, nan=0.0),
                 "episode_return": self.m_return.copy(), "episode_steps": self.steps.copy()}
 
-    def _observe(self, s, rot, yaw, e_pos, e_vel, yaw_err, ref, noise):
+    def _references(self):
+        """The reference now and at the preview times, from one batched sample."""
+        hs = (0.0, *self.task.preview_s)
+        both = self.task.reference.sample(np.concatenate([self.t + h for h in hs]))
+        n = self.n
+        return both.take(slice(0, n)), [both.take(slice(k * n, (k + 1) * n))
+                                        for k in range(1, len(hs))]
+
+    def _observe(self, s, rot, yaw, e_pos, e_vel, yaw_err, ref, previews, noise):
         prof = self.profile
         pos_noise = vel_noise = rate_noise = 0.0
         if noise is not None:
@@ -340,14 +352,14 @@ class QuadCore:
                  s[:, OMEGA] + rate_noise, s[:, ROTOR] / self.w_max * 2.0 - 1.0,
                  np.stack([np.sin(yaw_err), np.cos(yaw_err)], axis=1)]
         task = self.task
-        for h in task.preview_s:
-            fut = task.reference.sample(self.t + h)
-            parts += [fut.pos - pos, fut.vel - vel]
+        for fut in previews:
+            dyaw = wrap_angle(fut.yaw - yaw)
+            parts += [fut.pos - pos, fut.vel - vel, np.stack([np.sin(dyaw), np.cos(dyaw)], axis=1)]
         if task.phase_obs:
             onehot = np.zeros((self.n, task.n_phases))
             onehot[np.arange(self.n), ref.phase] = 1.0
             nxt = np.minimum(ref.phase + 1, task.n_phases)
-            end = task.reference.sample(task.reference.starts[nxt])
+            end = self._phase_ends.take(nxt)
             dyaw = wrap_angle(end.yaw - yaw)
             parts += [onehot, end.pos - pos, np.stack([np.sin(dyaw), np.cos(dyaw)], axis=1)]
         obs = np.concatenate(parts, axis=1)
@@ -357,9 +369,9 @@ class QuadCore:
         """Observation of the current state without stepping (after a reset of `mask`; only
         those rows are meaningful and only those vehicles draw noise)."""
         s = self.state
-        ref = self.task.reference.sample(self.t)
+        ref, previews = self._references()
         rot = quat_to_rotmat(s[:, QUAT])
         yaw = np.arctan2(rot[:, 1, 0], rot[:, 0, 0])
         noise = self._noise(mask) if self.profile.per_step_noise else None
         return self._observe(s, rot, yaw, s[:, POS] - ref.pos, s[:, VEL] - ref.vel,
-                             wrap_angle(yaw - ref.yaw), ref, noise)
+                             wrap_angle(yaw - ref.yaw), ref, previews, noise)

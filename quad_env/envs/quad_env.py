@@ -37,18 +37,18 @@ ENV_DOC = """
     | 18:21 | body angular rates | rad/s |
     | 21:25 | rotor speeds, 2 w / omega_max - 1 | - |
     | 25:27 | sin, cos of the yaw error | - |
-    | Circle, Maneuver: 27:39 | reference position minus position, reference velocity minus velocity, at t + 0.5 s and t + 1.0 s | m, m/s |
-    | Maneuver: 39:50 | phase one-hot (11 phases) | - |
-    | Maneuver: 50:53 | end point of the current phase minus position | m |
-    | Maneuver: 53:55 | sin, cos of the end yaw minus yaw | - |
+    | Circle, Maneuver: 27:43 | at t + 0.5 s, then t + 1.0 s: reference position minus position, reference velocity minus velocity, sin and cos of reference yaw minus yaw | m, m/s, - |
+    | Maneuver: 43:54 | phase one-hot (11 phases) | - |
+    | Maneuver: 54:57 | end point of the current phase minus position | m |
+    | Maneuver: 57:59 | sin, cos of the end yaw minus yaw | - |
 
-    Hover: 27 values; Circle: 39; Maneuver: 55.
+    Hover: 27 values; Circle: 43; Maneuver: 59.
 
     ## Rewards
     reward = position + velocity + heading + alive + rates + effort + terminal, each in
     `info["reward_<name>"]`:
     position = exp(-|e_p| / 0.25 m), velocity = 0.3 exp(-|e_v| / 0.5 m/s),
-    heading = 0.4 exp(-|e_yaw| / 0.35 rad), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
+    heading = 0.2 exp(-|e_yaw| / 0.35 rad) + 0.1 (1 + cos e_yaw), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
     effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash;
     Maneuver: on landing + q x 1.9 x (remaining steps to 60 s), q = exp(-max(v_td - 0.01, 0) /
     0.05) exp(-d_pad / 0.2), so that landing softly is worth as much as flying on. Every

@@ -5,7 +5,7 @@ analytic baselines (feed-forward by differential flatness).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -24,6 +24,10 @@ class RefSample:
     yaw_rate: np.ndarray
     yaw_acc: np.ndarray
     phase: np.ndarray
+
+    def take(self, rows) -> RefSample:
+        """The samples at `rows` (an index or slice over the leading axis)."""
+        return RefSample(*(getattr(self, f.name)[rows] for f in fields(self)))
 
 
 class Reference:
@@ -55,18 +59,18 @@ class SetPoint(Reference):
                          np.zeros(n, dtype=np.int64))
 
 
-def smoothstep7(tau: np.ndarray, order: int) -> np.ndarray:
+def smoothstep7(tau: np.ndarray) -> tuple[np.ndarray, ...]:
     """Septic 35 tau^4 - 84 tau^5 + 70 tau^6 - 20 tau^7 on [0, 1] (0 before, 1 after) and its
-    derivatives with respect to tau (order 0..4); orders 1..3 vanish at both ends."""
+    derivatives with respect to tau, orders 0..3 (orders 1..3 vanish at both ends)."""
     x = np.clip(tau, 0.0, 1.0)
     inside = (tau > 0.0) & (tau < 1.0)
-    if order == 0:
-        return 35 * x**4 - 84 * x**5 + 70 * x**6 - 20 * x**7
-    vals = {1: 140 * x**3 - 420 * x**4 + 420 * x**5 - 140 * x**6,
-            2: 420 * x**2 - 1680 * x**3 + 2100 * x**4 - 840 * x**5,
-            3: 840 * x - 5040 * x**2 + 8400 * x**3 - 4200 * x**4,
-            4: 840 - 10080 * x + 25200 * x**2 - 16800 * x**3}[order]
-    return np.where(inside, vals, 0.0)
+    x2 = x * x
+    x3 = x2 * x
+    s0 = x2 * x2 * (35 - 84 * x + 70 * x2 - 20 * x3)
+    s1 = x3 * (140 - 420 * x + 420 * x2 - 140 * x3)
+    s2 = x2 * (420 - 1680 * x + 2100 * x2 - 840 * x3)
+    s3 = x * (840 - 5040 * x + 8400 * x2 - 4200 * x3)
+    return s0, np.where(inside, s1, 0.0), np.where(inside, s2, 0.0), np.where(inside, s3, 0.0)
 
 
 class Circle(Reference):
@@ -92,10 +96,11 @@ class Circle(Reference):
         x = np.clip(tau, 0.0, 1.0)
         integral = 7 * x**5 - 14 * x**6 + 10 * x**7 - 2.5 * x**8  # int_0^tau smoothstep7
         th0 = np.where(tau < 1.0, v0 * tl / r * integral, v0 / r * (0.5 * tl + t - tl))
-        th1 = v0 / r * smoothstep7(tau, 0)
-        th2 = v0 / (r * tl) * smoothstep7(tau, 1)
-        th3 = v0 / (r * tl**2) * smoothstep7(tau, 2)
-        th4 = v0 / (r * tl**3) * smoothstep7(tau, 3)
+        s0, s1, s2, s3 = smoothstep7(tau)
+        th1 = v0 / r * s0
+        th2 = v0 / (r * tl) * s1
+        th3 = v0 / (r * tl**2) * s2
+        th4 = v0 / (r * tl**3) * s3
         return th0, th1, th2, th3, th4
 
     def sample(self, t):
