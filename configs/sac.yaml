@@ -1,16 +1,16 @@
 # SAC hyperparameters per env id (rl-zoo style). Keys: agents/config.py.
 _base: &base
   policy: MlpPolicy
-  n_envs: 16
+  n_envs: 8
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
   learning_rate: !!float 1e-3
   buffer_size: 1000000
   learning_starts: 5000
-  batch_size: 512
+  batch_size: 256
   tau: 0.01
   gamma: 0.99
-  train_freq: 4           # vector steps between updates (x 16 envs = 64 env steps)
-  gradient_steps: 4
+  train_freq: 1           # every vector step (8 env steps) ...
+  gradient_steps: 2       # ... two gradient steps: one update per 4 transitions
   ent_coef: auto
   policy_kwargs:
     net_arch: [128, 128]
@@ -21,14 +21,14 @@ _base: &base
 
 quad_env/Hover-v0:
   <<: *base
-  n_timesteps: !!float 2e5
+  n_timesteps: !!float 3e5
   max_episode_steps: 500
   eval: {freq: 50000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 50000
 
 quad_env/Circle-v0:
   <<: *base
-  n_timesteps: !!float 5e5
+  n_timesteps: !!float 6e5
   max_episode_steps: 750
   env_kwargs: {profile: perturbed, random_start_time: true}
   eval: {freq: 100000, n_episodes: 16, profiles: [nominal, perturbed]}

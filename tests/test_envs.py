@@ -245,3 +245,15 @@ def test_perturbed_profile_pushes_the_hover_command_off_the_set_point():
     assert info["max_pos_err"] > 0.05
     core = env.unwrapped.core
     assert np.linalg.norm(core.wind[0]) > 0 and core.packed_all[0, 0] != core.packed[0, 0]
+
+
+def test_random_start_time_covers_the_whole_circle_lap():
+    venv = gym.make_vec("quad_env/Circle-v0", num_envs=256, vectorization_mode="vector_entry_point",
+                        random_start_time=True)
+    _, info = venv.reset(seed=0)
+    ref = venv.unwrapped.core.task.reference
+    t0 = info["t"]
+    assert t0.min() >= 0.0 and t0.max() < ref.start_span
+    assert t0.max() > 0.9 * ref.start_span and t0.min() < 0.1 * ref.start_span
+    angles = np.arctan2(venv.unwrapped.core.state[:, 1], venv.unwrapped.core.state[:, 0])
+    assert np.histogram(angles, bins=8, range=(-np.pi, np.pi))[0].min() > 10  # all around

@@ -169,9 +169,8 @@ class QuadCore:
         prof, task, spread = self.profile, self.task, self.start_spread
         for i in np.flatnonzero(mask):
             rng = self.rngs[i]
-            t0 = rng.uniform(0.0, task.reference.duration) if (
-                self.random_start_time and np.isfinite(task.reference.duration)
-                and task.reference.duration > 0) else 0.0
+            span = task.reference.start_span
+            t0 = rng.uniform(0.0, span) if self.random_start_time and span > 0 else 0.0
             ref = task.reference.sample(np.array([t0]))
             u = rng.uniform(-1.0, 1.0, 12) * spread
             s = np.zeros(dynamics.STATE_DIM)

@@ -59,7 +59,7 @@ ENV_DOC = """
     facing +y. Maneuver: at rest on the ground at the origin, rotors stopped. With
     `start_spread` s > 0 (profile `perturbed`: 1) airborne starts are offset uniformly by
     +/-0.2 s m in position, +/-0.2 s m/s in velocity, +/-10 s deg roll and pitch, +/-15 s deg
-    yaw, +/-0.3 s rad/s body rates. `random_start_time=True` starts at a uniformly drawn time
+    yaw, +/-0.3 s rad/s body rates. `random_start_time=True` starts at a uniformly drawn time (Circle: within the lead-in and one lap)
     of the reference (training curriculum for the Maneuver).
 
     ## Episode End

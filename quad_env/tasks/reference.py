@@ -36,6 +36,12 @@ class Reference:
     phase_names: tuple[str, ...] = ("track",)
     duration: float = np.inf  # time after which the reference is constant [s]
 
+    @property
+    def start_span(self) -> float:
+        """Random start times are drawn from [0, start_span): every state the reference
+        visits (its duration, or lead-in plus one period for a periodic one) [s]."""
+        return self.duration
+
     def sample(self, t: np.ndarray) -> RefSample:
         raise NotImplementedError
 
@@ -88,6 +94,10 @@ class Circle(Reference):
         self.centre = np.asarray(centre, dtype=np.float64)
         self.lead_in = float(lead_in)
         self.duration = np.inf
+
+    @property
+    def start_span(self) -> float:
+        return self.lead_in + 2.0 * np.pi * self.radius / self.speed
 
     def angle_derivs(self, t):
         """theta and its first four time derivatives."""
