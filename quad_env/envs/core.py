@@ -19,7 +19,8 @@ from .profiles import Profile, resolve
 
 # Reward weights (per step): every term is bounded so that a step of flight is always worth
 # more than zero and crashing early never pays (docs in the env docstring).
-W_POS, SCALE_POS = 1.0, 0.25  # exp(-|e_p| / 0.25 m)
+# position: a broad term (a gradient from far away) and a sharp one (precision pays)
+W_POS, SCALE_POS, SCALE_POS_FINE = 1.0, 0.25, 0.05
 W_VEL, SCALE_VEL = 0.3, 0.5  # exp(-|e_v| / 0.5 m/s)
 # heading: half peaked (holding heading pays), half (1 + cos) / 2 (a gradient from any error)
 W_HEAD, SCALE_YAW = 0.4, 0.35
@@ -30,6 +31,9 @@ CRASH_PENALTY = 10.0
 R_MAX = W_POS + W_VEL + W_HEAD + W_ALIVE  # best possible step
 REWARD_KEYS = ("position", "velocity", "heading", "alive", "rates", "effort", "terminal")
 
+# The observation's recent mean position error: an exponential moving average with this time
+# constant [s], so that a memoryless policy can learn to cancel steady offsets (wind, mass).
+ERR_AVG_TAU = 2.0
 # Observation bounds (the Box); values are clipped into them.
 POS_ERR_MAX, VEL_MAX, RATE_MAX = 10.0, 20.0, 40.0
 NOISE_BLOCK = 256  # per-vehicle noise is drawn in blocks of this many steps
@@ -85,6 +89,8 @@ class QuadCore:
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
         self.last_action = np.zeros((n, 4))
+        self.err_avg = np.zeros((n, 3))  # moving average of the observed position error [m]
+        self.err_decay = float(np.exp(-self.dt / ERR_AVG_TAU))
         if task.phase_obs:  # the reference at every phase boundary (targets in the observation)
             self._phase_ends = task.reference.sample(task.reference.starts)
         self._reset_metrics(np.ones(n, dtype=bool))
@@ -93,7 +99,7 @@ class QuadCore:
     def obs_low(self) -> np.ndarray:
         """Lower bounds of the observation (the upper bounds are their negatives)."""
         parts = [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, VEL_MAX), np.ones(9),
-                 np.full(3, RATE_MAX), np.ones(4), np.ones(2)]
+                 np.full(3, RATE_MAX), np.ones(4), np.ones(2), np.full(3, POS_ERR_MAX)]
         for _ in self.task.preview_s:
             parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.ones(2)]
         if self.task.phase_obs:
@@ -205,6 +211,7 @@ class QuadCore:
                 mag, ang = rng.uniform(0.0, prof.wind_mean_n), rng.uniform(0.0, 2 * np.pi)
                 self.wind[i] = (mag * np.cos(ang), mag * np.sin(ang), 0.0)
             self.gust[i] = 0.0
+            self.err_avg[i] = 0.0
             self.delay[:, i] = s[ROTOR]
             self.last_action[i] = self.rotor_speed_to_action(s[ROTOR])
         if prof.randomizes_params:
@@ -283,7 +290,7 @@ class QuadCore:
         # --- reward
         err = np.linalg.norm(e_pos, axis=1)
         r = {
-            "position": W_POS * np.exp(-err / SCALE_POS),
+            "position": W_POS * 0.5 * (np.exp(-err / SCALE_POS) + np.exp(-err / SCALE_POS_FINE)),
             "velocity": W_VEL * np.exp(-np.linalg.norm(e_vel, axis=1) / SCALE_VEL),
             "heading": W_HEAD * (0.5 * np.exp(-np.abs(yaw_err) / SCALE_YAW)
                                 + 0.25 * (1.0 + np.cos(yaw_err))),
@@ -314,7 +321,8 @@ class QuadCore:
                 "crashed": crashed, "landed": landed}
         for k in REWARD_KEYS:
             info["reward_" + k] = r[k]
-        obs = self._observe(s_safe, rot, yaw, e_pos, e_vel, yaw_err, ref, previews, noise)
+        obs = self._observe(s_safe, rot, yaw, e_pos, e_vel, yaw_err, ref, previews, noise,
+                            update_average=True)
         return obs, reward, terminated, info
 
     def episode_summary(self, terminated: np.ndarray) -> dict[str, np.ndarray]:
@@ -338,7 +346,8 @@ class QuadCore:
         return both.take(slice(0, n)), [both.take(slice(k * n, (k + 1) * n))
                                         for k in range(1, len(hs))]
 
-    def _observe(self, s, rot, yaw, e_pos, e_vel, yaw_err, ref, previews, noise):
+    def _observe(self, s, rot, yaw, e_pos, e_vel, yaw_err, ref, previews, noise,
+                 update_average=False):
         prof = self.profile
         pos_noise = vel_noise = rate_noise = 0.0
         if noise is not None:
@@ -347,9 +356,12 @@ class QuadCore:
             rate_noise = prof.obs_noise_rate * noise[:, 9:12]
         pos = s[:, POS] + pos_noise
         vel = s[:, VEL] + vel_noise
-        parts = [e_pos + pos_noise, vel, e_vel + vel_noise, rot.reshape(self.n, 9),
+        e_obs = e_pos + pos_noise
+        if update_average:
+            self.err_avg = self.err_decay * self.err_avg + (1.0 - self.err_decay) * e_obs
+        parts = [e_obs, vel, e_vel + vel_noise, rot.reshape(self.n, 9),
                  s[:, OMEGA] + rate_noise, s[:, ROTOR] / self.w_max * 2.0 - 1.0,
-                 np.stack([np.sin(yaw_err), np.cos(yaw_err)], axis=1)]
+                 np.stack([np.sin(yaw_err), np.cos(yaw_err)], axis=1), self.err_avg]
         task = self.task
         for fut in previews:
             dyaw = wrap_angle(fut.yaw - yaw)

@@ -37,17 +37,18 @@ ENV_DOC = """
     | 18:21 | body angular rates | rad/s |
     | 21:25 | rotor speeds, 2 w / omega_max - 1 | - |
     | 25:27 | sin, cos of the yaw error | - |
-    | Circle, Maneuver: 27:43 | at t + 0.5 s, then t + 1.0 s: reference position minus position, reference velocity minus velocity, sin and cos of reference yaw minus yaw | m, m/s, - |
-    | Maneuver: 43:54 | phase one-hot (11 phases) | - |
-    | Maneuver: 54:57 | end point of the current phase minus position | m |
-    | Maneuver: 57:59 | sin, cos of the end yaw minus yaw | - |
+    | 27:30 | recent mean of observed position error (exponential, 2 s time constant) | m |
+    | Circle, Maneuver: 30:46 | at t + 0.5 s, then t + 1.0 s: reference position minus position, reference velocity minus velocity, sin and cos of reference yaw minus yaw | m, m/s, - |
+    | Maneuver: 46:57 | phase one-hot (11 phases) | - |
+    | Maneuver: 57:60 | end point of the current phase minus position | m |
+    | Maneuver: 60:62 | sin, cos of the end yaw minus yaw | - |
 
-    Hover: 27 values; Circle: 43; Maneuver: 59.
+    Hover: 30 values; Circle: 46; Maneuver: 62.
 
     ## Rewards
     reward = position + velocity + heading + alive + rates + effort + terminal, each in
     `info["reward_<name>"]`:
-    position = exp(-|e_p| / 0.25 m), velocity = 0.3 exp(-|e_v| / 0.5 m/s),
+    position = (exp(-|e_p| / 0.25 m) + exp(-|e_p| / 0.05 m)) / 2, velocity = 0.3 exp(-|e_v| / 0.5 m/s),
     heading = 0.2 exp(-|e_yaw| / 0.35 rad) + 0.1 (1 + cos e_yaw), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
     effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash;
     Maneuver: on landing + q x 1.9 x (remaining steps to 60 s), q = exp(-max(v_td - 0.01, 0) /
@@ -59,8 +60,9 @@ ENV_DOC = """
     facing +y. Maneuver: at rest on the ground at the origin, rotors stopped. With
     `start_spread` s > 0 (profile `perturbed`: 1) airborne starts are offset uniformly by
     +/-0.2 s m in position, +/-0.2 s m/s in velocity, +/-10 s deg roll and pitch, +/-15 s deg
-    yaw, +/-0.3 s rad/s body rates. `random_start_time=True` starts at a uniformly drawn time (Circle: within the lead-in and one lap)
-    of the reference (training curriculum for the Maneuver).
+    yaw, +/-0.3 s rad/s body rates. `random_start_time=True` starts at a uniformly drawn time
+    of the reference (Maneuver: its 32 s; Circle: the lead-in and one lap): the training
+    curriculum.
 
     ## Episode End
     Terminated: crash (ground contact for Hover and Circle; Maneuver: touchdown faster than
