@@ -30,7 +30,12 @@ import numpy as np
 from quad_env.tasks.reference import Reference
 from quad_env.vehicles.params import VehicleParams
 
-from .flatness import _vee, flat_inputs, rotor_speeds_for
+from .flatness import flat_inputs, rotor_speeds_for, vee
+
+# recurrent state columns: [steps since the episode start, predicted rotor speeds 1..4, then the
+# feedback agent's filter: estimated position and velocity errors, disturbance, last feedback
+# acceleration (3 each)]
+STATE_COLS = 17
 
 
 class AnalyticAgent:
@@ -80,9 +85,6 @@ class AnalyticAgent:
         single = obs.ndim == 1
         obs = np.atleast_2d(obs)
         n = obs.shape[0]
-        # state columns: [steps since the episode start, predicted rotor speeds 1..4, then the
-        # feedback agent's filter: estimated position and velocity errors, disturbance,
-        # last feedback acceleration (3 each)]
         st = np.zeros((n, STATE_COLS)) if state is None else np.array(state, dtype=np.float64)
         fresh = np.ones(n, dtype=bool) if state is None else np.zeros(n, dtype=bool)
         if episode_start is not None:
@@ -128,7 +130,6 @@ class StepTable:
         return out
 
 
-STATE_COLS = 17
 GAUSS_NODES = 0.5 + 0.5 * np.array([-np.sqrt(0.6), 0.0, np.sqrt(0.6)])  # on [0, 1]
 GAUSS_WEIGHTS = np.array([5.0, 8.0, 5.0]) / 18.0
 
@@ -276,7 +277,7 @@ class GeometricAgent(AnalyticAgent):
         rc = np.stack([xc, np.cross(zc, xc), zc], axis=2)
         rt = np.transpose(rot, (0, 2, 1))
         rel = rt @ rc  # R^T R_c
-        e_r = 0.5 * _vee(np.transpose(rel, (0, 2, 1)) - rel)
+        e_r = 0.5 * vee(np.transpose(rel, (0, 2, 1)) - rel)
         w_c = np.einsum("nij,nj->ni", rel, ff["omega_b"])
         dw_c = np.einsum("nij,nj->ni", rel, ff["domega_b"])
         e_w = omega - w_c

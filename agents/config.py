@@ -39,6 +39,9 @@ EVAL_KEYS = {
 NORMALIZE_KEYS = {"norm_obs": (bool,), "norm_reward": (bool,), "clip_obs": (int, float),
                   "clip_reward": (int, float), "gamma": (float,), "epsilon": (float,)}
 ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "silu")
+POLICY_KEYS = ("net_arch", "activation_fn", "log_std_init", "ortho_init", "squash_output",
+               "use_expln", "full_std", "share_features_extractor", "n_critics",
+               "optimizer_kwargs", "normalize_images")
 REQUIRED = ("n_envs", "n_timesteps", "policy")
 DEFAULT_CONF_DIR = Path(__file__).resolve().parent.parent / "configs"
 
@@ -129,6 +132,10 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
                 raise ConfigError(f"{where}: unknown key 'normalize.{key}'; expected one of "
                                   f"{sorted(NORMALIZE_KEYS)}")
             _check_type(value, NORMALIZE_KEYS[key], f"normalize.{key}", where)
+    for key in block.get("policy_kwargs", {}):
+        if key not in POLICY_KEYS:
+            raise ConfigError(f"{where}: unknown key 'policy_kwargs.{key}'; expected one of "
+                              f"{list(POLICY_KEYS)}")
     act = block.get("policy_kwargs", {}).get("activation_fn")
     if act is not None and act not in ACTIVATIONS:
         raise ConfigError(f"{where}: policy_kwargs.activation_fn must be one of "

@@ -49,7 +49,8 @@ def _unit(v, dv, ddv):
     return n, dn, ddn, s[:, 0]
 
 
-def _vee(m):
+def vee(m):
+    """The vector of each skew-symmetric part: (m - m^T) / 2 = [v]x, batched (N, 3, 3)."""
     return np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0],
                      m[:, 1, 0] - m[:, 0, 1]], axis=1) * 0.5
 
@@ -87,8 +88,8 @@ def flat_inputs(ref: RefSample, params: VehicleParams) -> FlatInputs:
     ddrot = np.stack([ddxb, ddyb, ddzb], axis=2)
     rt = np.transpose(rot, (0, 2, 1))
     omega_hat = rt @ drot
-    omega = _vee(omega_hat)
-    domega = _vee(rt @ ddrot - omega_hat @ omega_hat)
+    omega = vee(omega_hat)
+    domega = vee(rt @ ddrot - omega_hat @ omega_hat)
     inertia = np.asarray(params.inertia)
     torque = domega * inertia + np.cross(omega, omega * inertia)
     return FlatInputs(rot, omega, domega, thrust, torque, rotor_speeds_for(params, thrust, torque))

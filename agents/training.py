@@ -67,7 +67,7 @@ def make_env(env_id: str, block: dict, seed: int):
         kwargs["max_episode_steps"] = block["max_episode_steps"]
     try:
         venv = SB3VecEnv.make(env_id, block["n_envs"], **kwargs)
-    except TypeError as exc:
+    except (TypeError, ValueError) as exc:
         raise cfg.ConfigError(f"env_kwargs {kwargs} not accepted by {env_id}: {exc}") from exc
     venv.seed(seed)
     venv = VecMonitor(venv)

@@ -23,8 +23,9 @@ _base: &base
 quad_env/Hover-v0:
   <<: *base
   n_timesteps: !!float 1.2e6
+  learning_rate: !!float 1e-3   # measured: 100 % / 100 % at 0.8M steps (5e-4: 44 % perturbed at 1.2M)
   max_episode_steps: 500  # 10 s episodes from random starts; evaluated over the full 120 s
-  eval: {freq: 300000, n_episodes: 16, profiles: [nominal, perturbed]}
+  eval: {freq: 400000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 200000
 
 quad_env/Circle-v0:
@@ -37,12 +38,13 @@ quad_env/Circle-v0:
 
 quad_env/Maneuver-v0:
   <<: *base
-  n_timesteps: !!float 3e7
+  n_timesteps: !!float 2.5e7
+  learning_rate: !!float 1e-3
   policy_kwargs:          # eleven phases: a wider policy
     net_arch: {pi: [128, 128], vf: [128, 128]}
     activation_fn: tanh
     log_std_init: -2.0
   max_episode_steps: 1500
   env_kwargs: {profile: perturbed, random_start_time: true}
-  eval: {freq: 3000000, n_episodes: 16, profiles: [nominal, perturbed]}
+  eval: {freq: 2500000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 2000000

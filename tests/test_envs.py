@@ -257,3 +257,16 @@ def test_random_start_time_covers_the_whole_circle_lap():
     assert t0.max() > 0.9 * ref.start_span and t0.min() < 0.1 * ref.start_span
     angles = np.arctan2(venv.unwrapped.core.state[:, 1], venv.unwrapped.core.state[:, 0])
     assert np.histogram(angles, bins=8, range=(-np.pi, np.pi))[0].min() > 10  # all around
+
+
+def test_observed_mean_error_is_the_moving_average_of_the_observed_error():
+    env = gym.make("quad_env/Hover-v0", profile="perturbed")
+    obs, _ = env.reset(seed=3)
+    np.testing.assert_array_equal(obs[27:30], 0.0)
+    decay = np.exp(-0.02 / 2.0)
+    avg = np.zeros(3)
+    for _ in range(200):
+        obs, *_ = env.step(np.zeros(4, np.float32))
+        avg = decay * avg + (1 - decay) * obs[0:3].astype(np.float64)
+        np.testing.assert_allclose(obs[27:30], avg, atol=1e-5)
+    assert np.linalg.norm(avg) > 0.01  # the unpowered-correction drift shows up in it

@@ -104,6 +104,11 @@ def test_bad_config_key_type_and_env_fail_with_their_names(tmp_path):
                    "  policy_kwargs: {activation_fn: swish}\n")
     with pytest.raises(cfg.ConfigError, match="activation_fn.*swish"):
         cfg.load("ppo", "quad_env/Hover-v0", bad)
+    with pytest.raises(cfg.ConfigError, match="policy_kwargs.depth"):
+        cfg.load("ppo", "quad_env/Hover-v0", None, {"policy_kwargs": {"depth": 3}})
+    r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(tmp_path / "c"),
+              "--set", "env_kwargs.profile=stormy")
+    assert r.returncode == 2 and "stormy" in r.stderr and "env_kwargs" in r.stderr
     with pytest.raises(cfg.ConfigError, match="eval.nope"):
         cfg.load("ppo", "quad_env/Hover-v0", None, {"eval": {"nope": 1}})
 

@@ -1,0 +1,42 @@
+algo: ppo
+env_id: quad_env/Hover-v0
+seed: 0
+conf_file: /work/main/configs/ppo.yaml
+overrides: {}
+config:
+  policy: MlpPolicy
+  n_envs: 64
+  normalize:
+    norm_obs: true
+    norm_reward: false
+    clip_obs: 10.0
+  n_steps: 128
+  batch_size: 2048
+  n_epochs: 5
+  learning_rate: 0.0005
+  gamma: 0.99
+  gae_lambda: 0.95
+  clip_range: 0.2
+  ent_coef: 0.0
+  max_grad_norm: 0.5
+  policy_kwargs:
+    net_arch:
+      pi:
+      - 64
+      - 64
+      vf:
+      - 128
+      - 128
+    activation_fn: tanh
+    log_std_init: -2.0
+  env_kwargs:
+    profile: perturbed
+  eval:
+    freq: 300000
+    n_episodes: 16
+    profiles:
+    - nominal
+    - perturbed
+  n_timesteps: 1200000
+  max_episode_steps: 500
+  checkpoint_freq: 200000
