@@ -39,11 +39,6 @@ quad_env/Circle-v0:
 quad_env/Maneuver-v0:
   <<: *base
   n_timesteps: !!float 2.5e7
-  learning_rate: !!float 1e-3
-  policy_kwargs:          # eleven phases: a wider policy
-    net_arch: {pi: [128, 128], vf: [128, 128]}
-    activation_fn: tanh
-    log_std_init: -2.0
   max_episode_steps: 1500
   env_kwargs: {profile: perturbed, random_start_time: true}
   eval: {freq: 2500000, n_episodes: 16, profiles: [nominal, perturbed]}

@@ -3,11 +3,11 @@ _base: &base
   policy: MlpPolicy
   n_envs: 8
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  learning_rate: !!float 1e-3
+  learning_rate: !!float 3e-4
   buffer_size: 1000000
-  learning_starts: 5000
+  learning_starts: 10000
   batch_size: 256
-  tau: 0.01
+  tau: 0.005
   gamma: 0.99
   train_freq: 1           # every vector step (8 env steps) ...
   gradient_steps: 2       # ... two gradient steps: one update per 4 transitions
@@ -21,18 +21,18 @@ _base: &base
 
 quad_env/Hover-v0:
   <<: *base
-  n_timesteps: !!float 3e5
+  n_timesteps: !!float 2e5
   max_episode_steps: 500
-  eval: {freq: 50000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 50000
+  eval: {freq: 40000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 40000
 
 quad_env/Circle-v0:
   <<: *base
-  n_timesteps: !!float 6e5
+  n_timesteps: !!float 3e5
   max_episode_steps: 750
   env_kwargs: {profile: perturbed, random_start_time: true}
-  eval: {freq: 100000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 100000
+  eval: {freq: 60000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 60000
 
 quad_env/Maneuver-v0:
   <<: *base

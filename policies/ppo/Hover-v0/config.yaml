@@ -13,7 +13,7 @@ config:
   n_steps: 128
   batch_size: 2048
   n_epochs: 5
-  learning_rate: 0.0005
+  learning_rate: 0.001
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
@@ -32,7 +32,7 @@ config:
   env_kwargs:
     profile: perturbed
   eval:
-    freq: 300000
+    freq: 400000
     n_episodes: 16
     profiles:
     - nominal

@@ -13,7 +13,7 @@ config:
   n_steps: 128
   batch_size: 2048
   n_epochs: 5
-  learning_rate: 0.0005
+  learning_rate: 0.001
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
@@ -33,11 +33,11 @@ config:
     profile: perturbed
     random_start_time: true
   eval:
-    freq: 3000000
+    freq: 2500000
     n_episodes: 16
     profiles:
     - nominal
     - perturbed
-  n_timesteps: 30000000
+  n_timesteps: 25000000
   max_episode_steps: 1500
   checkpoint_freq: 2000000
