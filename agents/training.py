@@ -181,13 +181,14 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
                                 save_replay_buffer))
     callbacks.append(Progress(total, evaluator, progress))
     t0, steps0 = time.time(), model.num_timesteps
-    status = "done"
+    status = "failed"  # until learn returns
     try:
         if remaining > 0:
             model.learn(remaining, callback=callbacks, reset_num_timesteps=resume is None,
                         tb_log_name="tb", progress_bar=False)
         if evaluator is not None:
             evaluator.evaluate()  # the final policy competes for best/ too
+        status = "done"
     except KeyboardInterrupt:
         status = "interrupted"
         raise
@@ -197,7 +198,7 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
         meta["wall_clock_s"] = round(meta["wall_clock_s"] + wall, 1)
         meta["timesteps"] = int(model.num_timesteps)
         meta["steps_per_s_last_part"] = round((model.num_timesteps - steps0) / max(wall, 1e-9))
-        meta["status"] = status if model.num_timesteps >= total or status != "done" else "done"
+        meta["status"] = status
         if evaluator is not None and np.isfinite(evaluator.best[0]):
             meta["best_eval"] = {"success": evaluator.best[0], "pos_rmse": -evaluator.best[1]}
         _write_meta(run_dir, meta)

@@ -176,3 +176,13 @@ def test_recording_wrapper_records_every_episode_and_survives_pickling(tmp_path)
     ents = read_rrd(clone.paths[1])
     s, _ = column(ents["/errors/position"], "Scalars:scalars")
     assert len(s) == 21
+
+
+def test_evaluate_is_deterministic_for_a_seed(tmp_path):
+    args = ["--agent", "feedback", "--env", IDS[2], "--episodes", "2", "--profile", "perturbed",
+            "--record", "none", "--no-plots", "--seed", "11"]
+    for name in ("a", "b"):
+        assert evaluate(*args, "--out", str(tmp_path / name)).returncode == 0
+    a = (tmp_path / "a" / "results.csv").read_text()
+    assert a == (tmp_path / "b" / "results.csv").read_text()
+    assert [r["seed"] for r in csv.DictReader(open(tmp_path / "a" / "results.csv"))] == ["11", "12"]

@@ -13,7 +13,7 @@ config:
   n_steps: 128
   batch_size: 2048
   n_epochs: 5
-  learning_rate: 0.001
+  learning_rate: 0.0005
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
@@ -22,8 +22,8 @@ config:
   policy_kwargs:
     net_arch:
       pi:
-      - 128
-      - 128
+      - 64
+      - 64
       vf:
       - 128
       - 128

@@ -10,11 +10,11 @@ config:
     norm_obs: true
     norm_reward: false
     clip_obs: 10.0
-  learning_rate: 0.001
+  learning_rate: 0.0003
   buffer_size: 1000000
-  learning_starts: 5000
+  learning_starts: 10000
   batch_size: 256
-  tau: 0.01
+  tau: 0.005
   gamma: 0.99
   train_freq: 1
   gradient_steps: 2
@@ -28,11 +28,11 @@ config:
   env_kwargs:
     profile: perturbed
   eval:
-    freq: 50000
+    freq: 40000
     n_episodes: 16
     profiles:
     - nominal
     - perturbed
-  n_timesteps: 300000
+  n_timesteps: 200000
   max_episode_steps: 500
-  checkpoint_freq: 50000
+  checkpoint_freq: 40000
