@@ -30,7 +30,7 @@ quad_env/Hover-v0:
 
 quad_env/Circle-v0:
   <<: *base
-  n_timesteps: !!float 8e6
+  n_timesteps: !!float 1e7
   max_episode_steps: 750
   env_kwargs: {profile: perturbed, random_start_time: true}
   eval: {freq: 1000000, n_episodes: 16, profiles: [nominal, perturbed]}

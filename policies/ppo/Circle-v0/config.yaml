@@ -1,8 +1,9 @@
 algo: ppo
 env_id: quad_env/Circle-v0
-seed: 0
+seed: 1
 conf_file: /work/main/configs/ppo.yaml
-overrides: {}
+overrides:
+  n_timesteps: 10000000.0
 config:
   policy: MlpPolicy
   n_envs: 64
@@ -38,6 +39,6 @@ config:
     profiles:
     - nominal
     - perturbed
-  n_timesteps: 8000000
+  n_timesteps: 10000000
   max_episode_steps: 750
   checkpoint_freq: 500000
