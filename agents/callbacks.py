@@ -10,13 +10,11 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from .evaluation import run_episodes
-from .learned import LearnedAgent
+from .learned import MODEL, NORM, LearnedAgent
 
 
 def save_run_state(model, folder: Path, replay_buffer: bool = False) -> None:
     """Model, normalisation stats (and the SAC replay buffer when asked) into `folder`."""
-    from .learned import MODEL, NORM
-
     folder.mkdir(parents=True, exist_ok=True)
     tmp = folder / ("tmp_" + MODEL)
     model.save(tmp)

@@ -8,61 +8,19 @@ the envs' own episode summary (`info["is_success"]` and friends), never recomput
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 
 import quad_env  # noqa: F401  (registers the ids)
 
-from quad_env.dynamics.layout import OMEGA, POS, QUAT, ROTOR, VEL
 from quad_env.envs.core import REWARD_KEYS
+from quad_env.recording import EpisodeLog
 
 SUMMARY_KEYS = ("is_success", "pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_wh",
                 "battery_fraction", "has_touchdown", "touchdown_speed_final", "episode_return",
                 "episode_steps")
-
-
-@dataclass
-class EpisodeLog:
-    """Per-step record of one episode (row k is the state after step k+1; row 0 the start)."""
-
-    t: list = field(default_factory=list)
-    pos_w: list = field(default_factory=list)
-    vel_w: list = field(default_factory=list)
-    quat_wxyz: list = field(default_factory=list)
-    omega_b: list = field(default_factory=list)
-    rotor_speed: list = field(default_factory=list)  # actual [rad/s]
-    rotor_cmd: list = field(default_factory=list)  # commanded [rad/s] (NaN at row 0)
-    pos_err: list = field(default_factory=list)
-    yaw_err: list = field(default_factory=list)
-    phase: list = field(default_factory=list)
-    reward: dict = field(default_factory=lambda: {k: [] for k in REWARD_KEYS})
-
-    def add(self, t, state, cmd, pos_err, yaw_err, phase, rewards):
-        self.t.append(float(t))
-        self.pos_w.append(state[POS].copy())
-        self.vel_w.append(state[VEL].copy())
-        self.quat_wxyz.append(state[QUAT].copy())
-        self.omega_b.append(state[OMEGA].copy())
-        self.rotor_speed.append(state[ROTOR].copy())
-        self.rotor_cmd.append(np.asarray(cmd, dtype=float).copy())
-        self.pos_err.append(float(pos_err))
-        self.yaw_err.append(float(yaw_err))
-        self.phase.append(int(phase))
-        for k in REWARD_KEYS:
-            self.reward[k].append(float(rewards[k]))
-
-    def arrays(self) -> dict[str, np.ndarray]:
-        out = {k: np.asarray(getattr(self, k)) for k in
-               ("t", "pos_w", "vel_w", "quat_wxyz", "omega_b", "rotor_speed", "rotor_cmd",
-                "pos_err", "yaw_err", "phase")}
-        for k in REWARD_KEYS:
-            out["reward_" + k] = np.asarray(self.reward[k])
-        return out
-
-    def __len__(self):
-        return len(self.t)
 
 
 @dataclass
@@ -103,9 +61,7 @@ def run_episodes(agent, env_id: str, n_episodes: int, *, profile: str = "nominal
     if hasattr(agent, "bind"):
         agent.bind(venv)
     for i, lg in logs.items():
-        lg.add(core.t[i], core.state[i], np.full(4, np.nan), np.linalg.norm(
-            core.state[i, POS] - core.task.reference.sample(core.t[i]).pos[0]), np.nan, 0,
-            dict.fromkeys(REWARD_KEYS, 0.0))
+        lg.add_start(core.t[i], core.state[i], core.task.reference)
     finished = np.zeros(n_episodes, dtype=bool)
     episodes: list[dict | None] = [None] * n_episodes
     state, starts = None, np.ones(n_episodes, dtype=bool)

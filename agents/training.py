@@ -15,6 +15,7 @@
 from __future__ import annotations
 
 import json
+import os
 import platform
 import shlex
 import subprocess
@@ -53,7 +54,7 @@ def versions() -> dict:
     return {"python": platform.python_version(), "numpy": np.__version__,
             "gymnasium": gymnasium.__version__, "stable_baselines3": stable_baselines3.__version__,
             "torch": torch.__version__, "machine": f"{platform.machine()} {platform.system()}",
-            "cpus": __import__("os").cpu_count()}
+            "cpus": os.cpu_count()}
 
 
 def make_env(env_id: str, block: dict, seed: int):

@@ -1,7 +1,8 @@
 """Episodes to rerun (.rrd) recordings: a function for episode logs and a Gymnasium wrapper.
 
 `write_rrd(log, path, ...)` writes one episode from its per-step arrays (the keys of
-`EPISODE_KEYS`; `RerunRecorder` and `agents.evaluation.EpisodeLog` produce them) with its own
+`EPISODE_KEYS`, as `EpisodeLog.arrays()` gives them; `RerunRecorder` and
+`agents.evaluation` keep one per recorded episode) with its own
 `rerun.RecordingStream` (never the global one), columnar (`send_columns`), so a 6000-step
 episode takes a fraction of a second. Open a file with `rerun path/to/episode.rrd`.
 
@@ -24,6 +25,7 @@ Entities (world z-up, metres, the timelines `step` and `sim_time` [s]):
 from __future__ import annotations
 
 import uuid
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import gymnasium as gym
@@ -34,8 +36,54 @@ from .dynamics.layout import OMEGA, POS, QUAT, ROTOR, VEL
 from .envs.core import REWARD_KEYS
 from .rotations import quat_to_euler_zyx
 
-EPISODE_KEYS = ("t", "pos_w", "vel_w", "quat_wxyz", "omega_b", "rotor_speed", "rotor_cmd",
-                "pos_err", "yaw_err", "phase") + tuple("reward_" + k for k in REWARD_KEYS)
+@dataclass
+class EpisodeLog:
+    """Per-step record of one episode (row k is the state after step k+1; row 0 the start)."""
+
+    t: list = field(default_factory=list)
+    pos_w: list = field(default_factory=list)
+    vel_w: list = field(default_factory=list)
+    quat_wxyz: list = field(default_factory=list)
+    omega_b: list = field(default_factory=list)
+    rotor_speed: list = field(default_factory=list)  # actual [rad/s]
+    rotor_cmd: list = field(default_factory=list)  # commanded [rad/s] (NaN at row 0)
+    pos_err: list = field(default_factory=list)
+    yaw_err: list = field(default_factory=list)
+    phase: list = field(default_factory=list)
+    reward: dict = field(default_factory=lambda: {k: [] for k in REWARD_KEYS})
+
+    def add(self, t, state, cmd, pos_err, yaw_err, phase, rewards):
+        self.t.append(float(t))
+        self.pos_w.append(state[POS].copy())
+        self.vel_w.append(state[VEL].copy())
+        self.quat_wxyz.append(state[QUAT].copy())
+        self.omega_b.append(state[OMEGA].copy())
+        self.rotor_speed.append(state[ROTOR].copy())
+        self.rotor_cmd.append(np.asarray(cmd, dtype=float).copy())
+        self.pos_err.append(float(pos_err))
+        self.yaw_err.append(float(yaw_err))
+        self.phase.append(int(phase))
+        for k in REWARD_KEYS:
+            self.reward[k].append(float(rewards[k]))
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        out = {k: np.asarray(getattr(self, k)) for k in
+               ("t", "pos_w", "vel_w", "quat_wxyz", "omega_b", "rotor_speed", "rotor_cmd",
+                "pos_err", "yaw_err", "phase")}
+        for k in REWARD_KEYS:
+            out["reward_" + k] = np.asarray(self.reward[k])
+        return out
+
+    def add_start(self, t, state, reference):
+        """Row 0: the start state (no command yet, error to the reference, no rewards)."""
+        err = np.linalg.norm(state[POS] - reference.sample(np.array([t])).pos[0])
+        self.add(t, state, np.full(4, np.nan), err, np.nan, 0, dict.fromkeys(REWARD_KEYS, 0.0))
+
+    def __len__(self):
+        return len(self.t)
+
+
+EPISODE_KEYS = tuple(EpisodeLog().arrays())
 TRAIL_EVERY = 5
 ROTOR_COLOURS = ("1", "2", "3", "4")
 
@@ -173,7 +221,7 @@ class RerunRecorder(gym.Wrapper):
             raise ValueError(f"every must be >= 1, got {every!r}")
         self.folder, self.every, self.prefix = Path(folder), int(every), prefix
         self.episode = -1
-        self.log: dict | None = None
+        self.log: EpisodeLog | None = None
         self.paths: list[Path] = []
 
     def _core(self):
@@ -181,26 +229,17 @@ class RerunRecorder(gym.Wrapper):
 
     def _row(self, cmd, info):
         core = self._core()
-        s = core.state[0]
-        self.log["t"].append(float(core.t[0]))
-        for key, sl in (("pos_w", POS), ("vel_w", VEL), ("quat_wxyz", QUAT), ("omega_b", OMEGA),
-                        ("rotor_speed", ROTOR)):
-            self.log[key].append(s[sl].copy())
-        self.log["rotor_cmd"].append(np.asarray(cmd, dtype=float))
-        self.log["pos_err"].append(float(info.get("pos_err", np.linalg.norm(
-            s[POS] - core.task.reference.sample(core.t[:1]).pos[0]))))
-        self.log["yaw_err"].append(float(info.get("yaw_err", 0.0)))
-        self.log["phase"].append(int(info.get("phase", 0)))
-        for k in REWARD_KEYS:
-            self.log["reward_" + k].append(float(info.get("reward_" + k, 0.0)))
+        self.log.add(core.t[0], core.state[0], cmd, info["pos_err"], info["yaw_err"],
+                     info["phase"], {k: info["reward_" + k] for k in REWARD_KEYS})
 
     def reset(self, **kwargs):
         self._flush()
         obs, info = self.env.reset(**kwargs)
         self.episode += 1
-        self.log = {k: [] for k in EPISODE_KEYS} if self.episode % self.every == 0 else None
+        self.log = EpisodeLog() if self.episode % self.every == 0 else None
         if self.log is not None:
-            self._row(np.full(4, np.nan), {})
+            core = self._core()
+            self.log.add_start(core.t[0], core.state[0], core.task.reference)
         return obs, info
 
     def step(self, action):
@@ -215,10 +254,10 @@ class RerunRecorder(gym.Wrapper):
         return obs, reward, terminated, truncated, info
 
     def _flush(self):
-        if self.log is not None and len(self.log["t"]) > 1:
+        if self.log is not None and len(self.log) > 1:
             core = self._core()
             path = self.folder / f"{self.prefix}_{self.episode:04d}.rrd"
-            write_rrd({k: np.asarray(v) for k, v in self.log.items()}, path,
+            write_rrd(self.log.arrays(), path,
                       params=core.params, reference=core.task.reference,
                       task_name=core.task.name)
             self.paths.append(path)
