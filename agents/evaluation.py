@@ -15,12 +15,8 @@ import numpy as np
 
 import quad_env  # noqa: F401  (registers the ids)
 
-from quad_env.envs.core import REWARD_KEYS
+from quad_env.envs.layout import REWARD_KEYS, SUMMARY_KEYS
 from quad_env.recording import EpisodeLog
-
-SUMMARY_KEYS = ("is_success", "pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_wh",
-                "battery_fraction", "has_touchdown", "touchdown_speed_final", "episode_return",
-                "episode_steps")
 
 
 @dataclass

@@ -38,8 +38,8 @@ quad_env/Circle-v0:
 
 quad_env/Maneuver-v0:
   <<: *base
-  n_timesteps: !!float 2.5e7
-  max_episode_steps: 1500
+  n_timesteps: !!float 3e7
+  max_episode_steps: 1750  # 35 s: an episode from t = 0 reaches the 32 s touchdown
   env_kwargs: {profile: perturbed, random_start_time: true}
   eval: {freq: 2500000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 2000000

@@ -9,23 +9,46 @@ segment's slope is continued (the motor cannot go there anyway: omega_max is the
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from .vehicles import VehicleParams
 from .vehicles.mt2216 import POWER_W, THRUST_N
 
 #: Exponent of the extrapolation below the table (momentum theory, induced power).
 LOW_THRUST_EXPONENT = 1.5
+_THRUST = np.asarray(THRUST_N, dtype=np.float64)
+_POWER = np.asarray(POWER_W, dtype=np.float64)
+_SLOPE_ABOVE = float((_POWER[-1] - _POWER[-2]) / (_THRUST[-1] - _THRUST[-2]))
+
+
+@njit(cache=True)
+def power_per_rotor(thrust_n: float) -> float:
+    """Electrical input power of one motor [W] at rotor thrust `thrust_n` [N] (compiled scalar;
+    the environments' energy metric calls it per rotor and step)."""
+    t = max(thrust_n, 0.0)
+    if t < _THRUST[0]:
+        x = t / _THRUST[0]
+        return _POWER[0] * x * math.sqrt(x)  # x ** 1.5, a third of the time
+    if t > _THRUST[-1]:
+        return _POWER[-1] + _SLOPE_ABOVE * (t - _THRUST[-1])
+    return np.interp(t, _THRUST, _POWER)
+
+
+@njit(cache=True)
+def _power_many(t, out):
+    for i in range(t.size):
+        out[i] = power_per_rotor(t[i])
 
 
 def electrical_power_per_rotor(thrust_n: np.ndarray) -> np.ndarray:
     """Electrical input power of one motor [W] at rotor thrust `thrust_n` [N] (>= 0)."""
-    t = np.maximum(np.asarray(thrust_n, dtype=np.float64), 0.0)
-    inside = np.interp(t, THRUST_N, POWER_W)
-    below = POWER_W[0] * (t / THRUST_N[0]) ** LOW_THRUST_EXPONENT
-    slope = (POWER_W[-1] - POWER_W[-2]) / (THRUST_N[-1] - THRUST_N[-2])
-    above = POWER_W[-1] + slope * (t - THRUST_N[-1])
-    return np.where(t < THRUST_N[0], below, np.where(t > THRUST_N[-1], above, inside))
+    t = np.asarray(thrust_n, dtype=np.float64)
+    out = np.empty(t.size)
+    _power_many(np.ascontiguousarray(t).ravel(), out)
+    return out.reshape(t.shape)
 
 
 def electrical_power(params: VehicleParams, rotor_speed: np.ndarray) -> np.ndarray:

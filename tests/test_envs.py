@@ -10,6 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import quad_env
 from quad_env.envs import QuadEnv, QuadVectorEnv, SB3VecEnv
+from quad_env.envs.core import R_MAX
 
 IDS = list(quad_env.ENVS)
 
@@ -270,3 +271,35 @@ def test_observed_mean_error_is_the_moving_average_of_the_observed_error():
         avg = decay * avg + (1 - decay) * obs[0:3].astype(np.float64)
         np.testing.assert_allclose(obs[27:30], avg, atol=1e-5)
     assert np.linalg.norm(avg) > 0.01  # the unpowered-correction drift shows up in it
+
+
+def _land_from(t0: float) -> dict:
+    """A soft touchdown on the pad, descending at 5 mm/s from 2 mm, starting at time t0."""
+    env = make("quad_env/Maneuver-v0")
+    env.reset(seed=0)
+    core = env.unwrapped.core
+    core.state[0, :3] = (5.0, 5.0, 0.002)
+    core.state[0, 3:6] = (0.0, 0.0, -0.005)
+    core.state[0, 6:10] = (np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5))  # yaw 90 deg
+    core.state[0, 13:] = core.w_hover
+    core.set_time(0, t0, airborne=True)
+    a = core.rotor_speed_to_action(np.full(4, core.w_hover))  # holds the sink rate
+    for _ in range(50):
+        _, _, te, _, info = env.step(a)
+        if te:
+            return info
+    raise AssertionError("no touchdown within 1 s")
+
+
+def test_landing_ahead_of_the_reference_does_not_pay():
+    """The landing bonus counts from the reference's touchdown (32 s) and fades out for
+    earlier touchdowns: nothing 4 s early, half 1 s early, all of it on time. (Each vehicle
+    touches down 0.4 s after its start, at 5 mm/s.)"""
+    t_ref = make("quad_env/Maneuver-v0").unwrapped.core.task.reference.starts[-1]
+    early, late, on_time = _land_from(t_ref - 4.4), _land_from(t_ref - 1.4), _land_from(t_ref)
+    assert early["landed"] and late["landed"] and on_time["landed"]
+    assert 0.0051 > early["touchdown_speed"] > 0.0049
+    full = R_MAX * (60.0 - t_ref - 0.4) * 50  # soft, on the pad: quality 1
+    assert on_time["reward_terminal"] == pytest.approx(full, rel=1e-6)
+    assert late["reward_terminal"] == pytest.approx(0.5 * R_MAX * (60.0 - t_ref) * 50, rel=1e-6)
+    assert early["reward_terminal"] == 0.0

@@ -9,8 +9,8 @@ import numpy as np
 
 from ..vehicles import VehicleParams
 from . import kernels
-from .layout import (INTEGRATORS, P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_IXX, P_KM, P_KT,
-                     P_MASS, P_TAU, P_WMAX, PARAM_DIM, STATE_DIM)
+from .layout import (INTEGRATORS, P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_INV_I, P_INV_MASS,
+                     P_IXX, P_KM, P_KT, P_MASS, P_TAU, P_WMAX, PARAM_DIM, STATE_DIM)
 
 #: Above this many vehicles the kernels run on all cores (numba prange); below, threading
 #: overhead costs more than it saves (measured: benchmarks/bench_dynamics.py).
@@ -18,12 +18,14 @@ PARALLEL_MIN_VEHICLES = 256
 
 
 def pack_params(params: VehicleParams | Sequence[VehicleParams] | np.ndarray) -> np.ndarray:
-    """VehicleParams (one, or one per vehicle) -> (N, PARAM_DIM) float64 array for the kernels."""
+    """VehicleParams (one, or one per vehicle) -> (N, PARAM_DIM) float64 array for the kernels.
+
+    A packed array is accepted as it is, its derived columns recomputed."""
     if isinstance(params, np.ndarray):
-        arr = np.ascontiguousarray(np.atleast_2d(params), dtype=np.float64)
-        if arr.shape[1] != PARAM_DIM:
+        arr = np.array(np.atleast_2d(params), dtype=np.float64, order="C")
+        if arr.ndim != 2 or arr.shape[1] != PARAM_DIM:
             raise ValueError(f"packed params must have {PARAM_DIM} columns, got shape {arr.shape}")
-        return arr
+        return _derive(arr)
     items = [params] if isinstance(params, VehicleParams) else list(params)
     arr = np.zeros((len(items), PARAM_DIM))
     for row, v in zip(arr, items, strict=True):
@@ -39,6 +41,12 @@ def pack_params(params: VehicleParams | Sequence[VehicleParams] | np.ndarray) ->
         row[P_G] = v.gravity
         row[P_DRAG_LIN:P_DRAG_LIN + 3] = v.drag_linear
         row[P_DRAG_QUAD:P_DRAG_QUAD + 3] = v.drag_quadratic
+    return _derive(arr)
+
+
+def _derive(arr: np.ndarray) -> np.ndarray:
+    arr[:, P_INV_MASS] = 1.0 / arr[:, P_MASS]
+    arr[:, P_INV_I:P_INV_I + 3] = 1.0 / arr[:, P_IXX:P_IXX + 3]
     return arr
 
 
@@ -88,7 +96,8 @@ def _check_ext(ext, name: str, steps: int | None, n: int) -> np.ndarray:
     return np.ascontiguousarray(a)
 
 
-def _check_scalars(dt: float, substeps: int, integrator: str) -> int:
+def check_integration(dt: float, substeps: int, integrator: str) -> int:
+    """Validate the time step, substeps and integrator name; return the integrator code."""
     if not (np.isfinite(dt) and dt > 0):
         raise ValueError(f"dt must be a finite positive time step [s], got {dt!r}")
     if int(substeps) != substeps or substeps < 1:
@@ -143,7 +152,7 @@ def simulate(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", dr
     n = s0.shape[0]
     cmds = _check_cmds(rotor_cmds, n, 3)
     steps = cmds.shape[0]
-    integ = _check_scalars(dt, substeps, integrator)
+    integ = check_integration(dt, substeps, integrator)
     p = _check_params(params, n)
     fe = _check_ext(ext_force_w, "ext_force_w", steps, n)
     te = _check_ext(ext_torque_w, "ext_torque_w", steps, n)
@@ -170,7 +179,7 @@ class Stepper:
 
     def __init__(self, params, n: int, dt: float, *, substeps: int = 1, integrator: str = "rk4",
                  drag: bool = False, ground: bool = False):
-        self.integ = _check_scalars(dt, substeps, integrator)
+        self.integ = check_integration(dt, substeps, integrator)
         self.params = _check_params(params, n)
         self.n, self.dt, self.substeps = n, float(dt), int(substeps)
         self.drag, self.ground = int(bool(drag)), int(bool(ground))

@@ -30,6 +30,10 @@ RIGID_DIM = 13  # everything but the rotor speeds, which are integrated in close
 P_MASS, P_IXX, P_IYY, P_IZZ, P_ARM, P_KT, P_KM, P_WMAX, P_TAU, P_G = range(10)
 P_DRAG_LIN = 10  # 10, 11, 12
 P_DRAG_QUAD = 13  # 13, 14, 15
-PARAM_DIM = 16
+# Derived, filled in by `pack_params`: 1 / mass and 1 / (Ixx, Iyy, Izz), so that the kernels
+# multiply instead of dividing (divisions were the longest chains in a derivative).
+P_INV_MASS = 16
+P_INV_I = 17  # 17, 18, 19
+PARAM_DIM = 20
 
 INTEGRATORS = {"rk4": 0, "report": 1, "euler": 2}

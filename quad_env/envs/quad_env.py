@@ -9,6 +9,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
 from .core import QuadCore
+from .layout import BOOL_KEYS, INFO_KEYS, INT_KEYS, STEP_KEYS, SUMMARY_KEYS, V_STEPS
 
 ENV_DOC = """
     ## Description
@@ -51,9 +52,11 @@ ENV_DOC = """
     position = (exp(-|e_p| / 0.25 m) + exp(-|e_p| / 0.05 m)) / 2, velocity = 0.3 exp(-|e_v| / 0.5 m/s),
     heading = 0.2 exp(-|e_yaw| / 0.35 rad) + 0.1 (1 + cos e_yaw), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
     effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash;
-    Maneuver: on landing + q x 1.9 x (remaining steps to 60 s), q = exp(-max(v_td - 0.01, 0) /
-    0.05) exp(-d_pad / 0.2), so that landing softly is worth as much as flying on. Every
-    non-terminal step is worth at least 0.1, so crashing early never pays.
+    Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 32 s) to 60 s), q =
+    exp(-max(v_td - 0.01, 0) / 0.05) exp(-d_pad / 0.2), ramp = clip(1 - (32 s - t) / 2 s, 0, 1):
+    landing softly is worth as much as flying on, and landing ahead of the reference's
+    touchdown (32 s) pays less, nothing from 2 s early. Every non-terminal step is worth at
+    least 0.1, so crashing early never pays.
 
     ## Starting State
     Hover: at rest at (0, 0, 1), yaw 0, rotors at hover speed. Circle: at rest at (2, 0, 1)
@@ -91,7 +94,9 @@ ENV_DOC = """
     | random_start_time | False | start at a random time of the reference |
 
     ## Version History
-    - v0: initial release.
+    - v0: initial release. (Before the first shipped Maneuver policy the landing bonus counted
+      from the touchdown time itself, which paid for landing early; it now counts from the
+      reference's touchdown at 32 s and fades out for earlier touchdowns.)
 """
 
 
@@ -125,16 +130,14 @@ class QuadEnv(gym.Env):
 
     def step(self, action):
         obs, reward, terminated, info = self.core.step(action)
-        out = {k: (v[0].item() if isinstance(v[0], np.generic) else v[0]) for k, v in info.items()}
         # The running episode summary rides along every step: the env cannot see the TimeLimit
         # around it, so whichever step ends the episode carries is_success and the metrics.
-        out.update(self.episode_summary(bool(terminated[0])))
+        out = dict(zip(INFO_KEYS, info[0].tolist(), strict=True))
+        for k in BOOL_KEYS:
+            out[k] = out[k] > 0.5
+        for k in INT_KEYS:
+            out[k] = int(out[k])
         return obs[0], float(reward[0]), bool(terminated[0]), False, out
-
-    def episode_summary(self, terminated: bool) -> dict:
-        """The episode summary as if the episode ended now (step adds it to every info)."""
-        summ = self.core.episode_summary(np.array([terminated]))
-        return {k: v[0].item() for k, v in summ.items()}
 
 
 class QuadVectorEnv(VectorEnv):
@@ -186,32 +189,31 @@ class QuadVectorEnv(VectorEnv):
         core = self.core
         obs, reward, terminated, info = core.step(actions)
         if self.max_episode_steps is not None:
-            truncated = (core.steps >= self.max_episode_steps) & ~terminated
+            truncated = (core.vb[:, V_STEPS] >= self.max_episode_steps) & ~terminated
         else:
             truncated = np.zeros(self.num_envs, dtype=bool)
         done = terminated | truncated
-        infos = dict(info)
-        if np.any(done):
-            summary = core.episode_summary(terminated)
-            for k, v in summary.items():
+        infos = core.info_dict(info, STEP_KEYS)
+        everyone = np.ones(self.num_envs, dtype=bool)
+        for k in STEP_KEYS:
+            infos["_" + k] = everyone
+        if done.any():
+            for k, v in core.info_dict(info, SUMMARY_KEYS).items():
                 infos[k] = v
-                infos["_" + k] = done.copy()
+                infos["_" + k] = done
             final = np.empty(self.num_envs, dtype=object)
             final_state = np.empty(self.num_envs, dtype=object)
             for i in np.flatnonzero(done):
                 final[i] = obs[i].copy()
                 final_state[i] = core.state[i].copy()
             infos["final_obs"] = final
-            infos["_final_obs"] = done.copy()
+            infos["_final_obs"] = done
             # the simulator state at the end (for logging and recording, not for agents)
             infos["final_state"] = final_state
-            infos["_final_state"] = done.copy()
+            infos["_final_state"] = done
             core.reset(done)
-            obs = obs.copy()
             obs[done] = core.observe_now(done)[done]
-        for k in info:
-            infos["_" + k] = np.ones(self.num_envs, dtype=bool)
-        return obs, reward.astype(np.float64), terminated, truncated, infos
+        return obs, reward, terminated, truncated, infos
 
     def close_extras(self, **kwargs):
         pass

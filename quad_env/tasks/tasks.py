@@ -1,15 +1,14 @@
-"""The three performance goals as tasks: reference, start, flight volume, per-step checks and
-the success definition (written once, here; envs report it as info["is_success"]).
-
-Every check works on batches: arrays with a leading vehicle axis.
+"""The three performance goals as tasks: reference, start, flight volume and, in words, the
+per-step checks and the success definition. The checks themselves are compiled, written once in
+`quad_env.tasks.checks`, from the constants each task packs here (`Task.constants()`); the envs
+report the result as info["is_success"].
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
+from . import checks as C
 from .reference import Circle, Reference, SetPoint, maneuver_reference
 
 DEG = np.pi / 180.0
@@ -20,26 +19,11 @@ def wrap_angle(a: np.ndarray) -> np.ndarray:
     return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
-@dataclass
-class StepView:
-    """What a task's checks see at one step (arrays over vehicles)."""
-
-    t: np.ndarray  # time after the step [s]
-    pos: np.ndarray  # (N, 3)
-    vel: np.ndarray  # (N, 3)
-    yaw: np.ndarray  # (N,)
-    tilt: np.ndarray  # angle between body z and world z [rad]
-    ref_pos: np.ndarray
-    ref_vel: np.ndarray
-    ref_yaw: np.ndarray
-    phase: np.ndarray  # (N,) int
-    touchdown: np.ndarray  # (N,) vertical speed at a touchdown in this step, NaN if none
-
-
 class Task:
-    """Base task. Subclasses set the class attributes and `check`."""
+    """Base task. Subclasses set the class attributes and `_pack` their check constants."""
 
     name = "task"
+    kind = -1  # quad_env.tasks.checks.HOVER, CIRCLE or MANEUVER
     duration_s = 10.0  # evaluation episode length [s]
     volume_lo = np.array([-6.0, -6.0, -0.5])  # flight volume [m]
     volume_hi = np.array([6.0, 6.0, 5.0])
@@ -67,21 +51,24 @@ class Task:
     def n_phases(self) -> int:
         return len(self.reference.phase_names)
 
-    def ground_contact_is_crash(self, view: StepView, was_airborne: np.ndarray) -> np.ndarray:
-        """Touchdowns that end the episode as a crash (default: any)."""
-        return ~np.isnan(view.touchdown)
+    def constants(self) -> np.ndarray:
+        """The float64 vector `quad_env.tasks.checks` reads (indices C_*)."""
+        c = np.zeros(C.C_DIM)
+        c[C.C_KIND] = self.kind
+        c[C.C_VOL_LO:C.C_VOL_LO + 3] = self.volume_lo
+        c[C.C_VOL_HI:C.C_VOL_HI + 3] = self.volume_hi
+        c[C.C_MAX_TILT] = self.max_tilt
+        c[C.C_COS_MAX_TILT] = np.cos(self.max_tilt)
+        c[C.C_HARD_LANDING] = self.hard_landing_speed
+        c[C.C_AIRBORNE_H] = self.airborne_height
+        c[C.C_ON_GROUND] = self.start_on_ground
+        c[C.C_DURATION] = self.duration_s
+        self._pack(c)
+        return c
 
-    def new_checks(self, n: int) -> dict[str, np.ndarray]:
-        """Per-vehicle accumulators for `check`."""
-        return {"ok": np.ones(n, dtype=bool)}
-
-    def check(self, view: StepView, acc: dict[str, np.ndarray], dt: float) -> None:
-        """Update the accumulators with one step."""
-
-    def success(self, acc: dict[str, np.ndarray], terminated: np.ndarray, landed: np.ndarray,
-                t: np.ndarray) -> np.ndarray:
-        """Success flags at episode end."""
-        return acc["ok"] & ~terminated
+    def _pack(self, c: np.ndarray) -> None:
+        """Write the task's own constants."""
+        raise NotImplementedError
 
 
 class HoverTask(Task):
@@ -92,6 +79,7 @@ class HoverTask(Task):
     """
 
     name = "hover"
+    kind = C.HOVER
     duration_s = 120.0
     settle_s = 3.0
     pos_tol = 0.10
@@ -100,11 +88,8 @@ class HoverTask(Task):
     def make_reference(self):
         return SetPoint((0.0, 0.0, 1.0), 0.0)
 
-    def check(self, view, acc, dt):
-        scored = view.t >= self.settle_s - 1e-9
-        err = np.linalg.norm(view.pos - view.ref_pos, axis=1)
-        yaw_err = np.abs(wrap_angle(view.yaw - view.ref_yaw))
-        acc["ok"] &= ~scored | ((err <= self.pos_tol) & (yaw_err <= self.yaw_tol))
+    def _pack(self, c):
+        c[C.C_SETTLE], c[C.C_POS_TOL], c[C.C_YAW_TOL] = self.settle_s, self.pos_tol, self.yaw_tol
 
 
 class CircleTask(Task):
@@ -116,6 +101,7 @@ class CircleTask(Task):
     """
 
     name = "circle"
+    kind = C.CIRCLE
     duration_s = 65.0
     lead_in_s = 5.0
     radius = 2.0
@@ -130,23 +116,11 @@ class CircleTask(Task):
     def make_reference(self):
         return Circle(self.radius, self.speed, self.altitude, (0.0, 0.0), self.lead_in_s)
 
-    def new_checks(self, n):
-        return {"ok": np.ones(n, dtype=bool), "speed_sum": np.zeros(n), "scored_steps": np.zeros(n)}
-
-    def check(self, view, acc, dt):
-        scored = view.t > self.lead_in_s + 1e-9
-        radial = np.abs(np.linalg.norm(view.pos[:, :2], axis=1) - self.radius)
-        alt = np.abs(view.pos[:, 2] - self.altitude)
-        heading = np.abs(wrap_angle(view.yaw - view.ref_yaw))
-        good = (radial <= self.radial_tol) & (alt <= self.alt_tol) & (heading <= self.heading_tol)
-        acc["ok"] &= ~scored | good
-        acc["speed_sum"] += np.where(scored, np.linalg.norm(view.vel[:, :2], axis=1), 0.0)
-        acc["scored_steps"] += scored
-
-    def success(self, acc, terminated, landed, t):
-        mean_speed = acc["speed_sum"] / np.maximum(acc["scored_steps"], 1)
-        speed_ok = (acc["scored_steps"] > 0) & (np.abs(mean_speed - self.speed) <= self.speed_tol)
-        return acc["ok"] & ~terminated & speed_ok
+    def _pack(self, c):
+        c[C.C_LEAD_IN], c[C.C_RADIUS], c[C.C_ALT] = self.lead_in_s, self.radius, self.altitude
+        c[C.C_RADIAL_TOL], c[C.C_ALT_TOL] = self.radial_tol, self.alt_tol
+        c[C.C_HEAD_TOL], c[C.C_SPEED], c[C.C_SPEED_TOL] = (self.heading_tol, self.speed,
+                                                          self.speed_tol)
 
 
 class ManeuverTask(Task):
@@ -161,6 +135,7 @@ class ManeuverTask(Task):
     """
 
     name = "maneuver"
+    kind = C.MANEUVER
     duration_s = 60.0
     volume_lo = np.array([-3.0, -3.0, -0.5])
     volume_hi = np.array([8.0, 8.0, 5.0])
@@ -180,48 +155,20 @@ class ManeuverTask(Task):
     def make_reference(self):
         return maneuver_reference()
 
-    def _phase_index(self, name):
-        return self.reference.phase_names.index(name)
-
-    def ground_contact_is_crash(self, view, was_airborne):
-        td = ~np.isnan(view.touchdown) & was_airborne
-        return td & ((view.touchdown > self.hard_landing_speed) | (view.tilt > self.crash_tilt))
-
-    def new_checks(self, n):
-        return {"ok": np.ones(n, dtype=bool), "td_ok": np.zeros(n, dtype=bool)}
-
-    def check(self, view, acc, dt):
-        names = self.reference.phase_names
-        ph = view.phase
-        err = view.pos - view.ref_pos
-        for line, axis in (("line_1", 1), ("line_2", 0)):  # cross-track axis of each line
-            on = ph == names.index(line)
-            cross = np.hypot(err[:, axis], err[:, 2])
-            acc["ok"] &= ~on | (cross <= self.line_tol)
-        starts = self.reference.starts
-        for stop in ("stop_1", "stop_2"):
-            k = names.index(stop)
-            at_end = np.abs(view.t - starts[k + 1]) < 0.5 * dt
-            ok = ((np.linalg.norm(err, axis=1) <= self.stop_tol)
-                  & (np.linalg.norm(view.vel, axis=1) < self.stop_speed))
-            acc["ok"] &= ~at_end | ok
-        k = names.index("hold_2")
-        at_end = np.abs(view.t - starts[k + 1]) < 0.5 * dt
-        yaw_ok = np.abs(wrap_angle(view.yaw - 0.5 * np.pi)) <= self.yaw_tol
-        acc["ok"] &= ~at_end | yaw_ok
-
-    def landing_quality(self, view) -> tuple[np.ndarray, np.ndarray]:
-        """(success flag, quality in [0, 1]) of touchdowns in this step."""
-        dist = np.linalg.norm(view.pos[:, :2] - self.pad[:2], axis=1)
-        speed = np.nan_to_num(view.touchdown, nan=np.inf)
-        ok = ((dist <= self.pad_tol) & (speed <= self.touchdown_speed_max)
-              & (view.tilt <= self.touchdown_tilt_max))
-        quality = (np.exp(-np.maximum(speed - self.touchdown_speed_max, 0.0) / 0.05)
-                   * np.exp(-dist / 0.2))
-        return ok, np.where(np.isfinite(speed), quality, 0.0)
-
-    def success(self, acc, terminated, landed, t):
-        return acc["ok"] & acc["td_ok"] & landed & (t <= self.duration_s + 1e-9)
+    def _pack(self, c):
+        ref, names = self.reference, self.reference.phase_names
+        c[C.C_LINE_TOL], c[C.C_STOP_TOL], c[C.C_STOP_SPEED] = (self.line_tol, self.stop_tol,
+                                                              self.stop_speed)
+        c[C.C_TURN_YAW_TOL] = self.yaw_tol
+        c[C.C_PAD:C.C_PAD + 3] = self.pad
+        c[C.C_PAD_TOL], c[C.C_TD_SPEED_MAX] = self.pad_tol, self.touchdown_speed_max
+        c[C.C_TD_TILT_MAX], c[C.C_CRASH_TILT] = self.touchdown_tilt_max, self.crash_tilt
+        c[C.C_PH_LINE1], c[C.C_PH_LINE2] = names.index("line_1"), names.index("line_2")
+        # the checks at the end of each stop and of the hold after the turn
+        c[C.C_T_STOP1_END] = ref.starts[names.index("stop_1") + 1]
+        c[C.C_T_STOP2_END] = ref.starts[names.index("stop_2") + 1]
+        c[C.C_T_HOLD2_END] = ref.starts[names.index("hold_2") + 1]
+        c[C.C_T_REF_LAND] = ref.starts[-1]  # the reference touches down
 
 
 TASKS = {"hover": HoverTask, "circle": CircleTask, "maneuver": ManeuverTask}

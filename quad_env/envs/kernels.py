@@ -1,0 +1,361 @@
+"""The compiled env step: action map, perturbations, dynamics, reference, termination, reward,
+task checks, metrics and observation for each vehicle, in one pass (numba).
+
+One function per vehicle (`_step_one`, `_observe_one`); `step`/`observe` loop over the
+vehicles on one core, `step_parallel` over all cores. Python (`QuadCore`) only validates the
+action, draws the per-step noise from each vehicle's Generator, resets finished vehicles and
+builds the info dicts. Measured (README, "Speed"): the numpy version of this step ran 3,150
+single steps/s and 323 k vehicle-steps/s at N = 4096.
+
+Layouts of every array: `quad_env.envs.layout`. The formulas are documented in the env
+docstring (`quad_env.envs.quad_env`); the weights are here.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..dynamics import kernels as dyn
+from ..dynamics.layout import P_WMAX
+from ..energy import power_per_rotor
+from ..tasks import checks as C
+from .layout import (E_BATTERY_WH, E_DELAY, E_DRAG, E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD,
+                     E_INTEG, E_KT_NOMINAL, E_N_PHASES, E_N_PREV, E_NOISE, E_NORMALIZED,
+                     E_OBS_POS, E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER,
+                     E_W_MAX, E_ACT_NOISE, I_, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, V_ACC,
+                     V_AIRBORNE, V_ENERGY, V_ERR_AVG, V_GUST, V_K, V_LANDED, V_MAX_ERR,
+                     V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS, V_TOUCHDOWN, V_WIND)
+
+# Reward weights (per step): every term is bounded so that a step of flight is always worth
+# more than zero and crashing early never pays (docs in the env docstring).
+# position: a broad term (a gradient from far away) and a sharp one (precision pays)
+W_POS, SCALE_POS, SCALE_POS_FINE = 1.0, 0.25, 0.05
+W_VEL, SCALE_VEL = 0.3, 0.5  # exp(-|e_v| / 0.5 m/s)
+# heading: half peaked (holding heading pays), half (1 + cos) / 2 (a gradient from any error)
+W_HEAD, SCALE_YAW = 0.4, 0.35
+W_ALIVE = 0.2
+W_RATE, RATE_CAP = 0.02, 0.05  # -min(0.02 |omega|^2, 0.05)
+W_EFFORT, EFFORT_CAP = 0.05, 0.05  # -min(0.05 mean(a_dev^2), 0.05)
+CRASH_PENALTY = 10.0
+# Maneuver landing bonus: full from the reference's touchdown time on, zero this long before
+# it [s]. Over 2 s, the bonus gained by waiting (~1,300 per s) matches what a discount of 0.99
+# per 20 ms step takes from it, so a learner has no reason to land early.
+LANDING_RAMP_S = 2.0
+R_MAX = W_POS + W_VEL + W_HEAD + W_ALIVE  # best possible step
+# exp(-e / 0.05) = exp(-e / 0.25) ** 5: one exp for both position terms
+POS_FINE_POWER = round(SCALE_POS / SCALE_POS_FINE)
+assert abs(SCALE_POS / SCALE_POS_FINE - POS_FINE_POWER) < 1e-12
+
+# info columns
+I_T, I_POS_ERR, I_YAW_ERR, I_PHASE = I_["t"], I_["pos_err"], I_["yaw_err"], I_["phase"]
+I_TD, I_TD_SPEED, I_CRASHED, I_LANDED = (I_["touchdown"], I_["touchdown_speed"], I_["crashed"],
+                                         I_["landed"])
+I_R0 = I_["reward_position"]  # the 7 reward components follow in REWARD_KEYS order
+I_SUCCESS = I_["is_success"]
+
+jit = njit(cache=True, error_model="numpy")
+# Helpers are inlined at numba's IR level: a call that passes arrays costs reference counting
+# (measured: 270 ns of 990 per vehicle-step before inlining).
+inline = njit(cache=True, error_model="numpy", inline="always")
+jit_parallel = njit(cache=True, error_model="numpy", parallel=True)
+
+
+@inline
+def _rotation(s):
+    """Rows of R(q) (body to world) from the rigid state tuple, q of unit norm."""
+    qw, qx, qy, qz = s[6], s[7], s[8], s[9]
+    sc = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
+    return (1.0 - sc * (qy * qy + qz * qz), sc * (qx * qy - qw * qz), sc * (qx * qz + qw * qy),
+            sc * (qx * qy + qw * qz), 1.0 - sc * (qx * qx + qz * qz), sc * (qy * qz - qw * qx),
+            sc * (qx * qz - qw * qy), sc * (qy * qz + qw * qx), 1.0 - sc * (qx * qx + qy * qy))
+
+
+@inline
+def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, vb, ref, ends,
+                 ec, obs_lo, obs, update_average):
+    """Write vehicle i's observation (layout: env docstring) into obs[i], clipped, float32."""
+    pn0 = pn1 = pn2 = vn0 = vn1 = vn2 = rn0 = rn1 = rn2 = 0.0
+    if ec[E_NOISE] > 0:
+        pn0, pn1, pn2 = (ec[E_OBS_POS] * noise[i, 3], ec[E_OBS_POS] * noise[i, 4],
+                         ec[E_OBS_POS] * noise[i, 5])
+        vn0, vn1, vn2 = (ec[E_OBS_VEL] * noise[i, 6], ec[E_OBS_VEL] * noise[i, 7],
+                         ec[E_OBS_VEL] * noise[i, 8])
+        rn0, rn1, rn2 = (ec[E_OBS_RATE] * noise[i, 9], ec[E_OBS_RATE] * noise[i, 10],
+                         ec[E_OBS_RATE] * noise[i, 11])
+    px, py, pz = s[0] + pn0, s[1] + pn1, s[2] + pn2
+    vx, vy, vz = s[3] + vn0, s[4] + vn1, s[5] + vn2
+    ex, ey, ez = e_pos[0] + pn0, e_pos[1] + pn1, e_pos[2] + pn2
+    if update_average:
+        d = ec[E_ERR_DECAY]
+        vb[i, V_ERR_AVG] = d * vb[i, V_ERR_AVG] + (1.0 - d) * ex
+        vb[i, V_ERR_AVG + 1] = d * vb[i, V_ERR_AVG + 1] + (1.0 - d) * ey
+        vb[i, V_ERR_AVG + 2] = d * vb[i, V_ERR_AVG + 2] + (1.0 - d) * ez
+    o = obs[i]
+    vals = (ex, ey, ez, vx, vy, vz, e_vel[0] + vn0, e_vel[1] + vn1, e_vel[2] + vn2,
+            rot[0], rot[1], rot[2], rot[3], rot[4], rot[5], rot[6], rot[7], rot[8],
+            s[10] + rn0, s[11] + rn1, s[12] + rn2)
+    j = 0
+    for v in vals:
+        o[j] = v
+        j += 1
+    w_max = ec[E_W_MAX]
+    for r in range(4):
+        o[j] = w[r] / w_max * 2.0 - 1.0
+        j += 1
+    o[j] = yaw_err[1]  # sin, cos of the yaw error
+    o[j + 1] = yaw_err[0]
+    o[j + 2] = vb[i, V_ERR_AVG]
+    o[j + 3] = vb[i, V_ERR_AVG + 1]
+    o[j + 4] = vb[i, V_ERR_AVG + 2]
+    j += 5
+    for h in range(1, int(ec[E_N_PREV]) + 1):
+        f = ref[h, k]
+        o[j] = f[R_POS] - px
+        o[j + 1] = f[R_POS + 1] - py
+        o[j + 2] = f[R_POS + 2] - pz
+        o[j + 3] = f[R_VEL] - vx
+        o[j + 4] = f[R_VEL + 1] - vy
+        o[j + 5] = f[R_VEL + 2] - vz
+        ce, se = _yaw_diff(heading[0], heading[1], f)  # of yaw - future yaw
+        o[j + 6] = -se
+        o[j + 7] = ce
+        j += 8
+    if ec[E_PHASE_OBS] > 0:
+        n_ph = int(ec[E_N_PHASES])
+        for q in range(n_ph):
+            o[j + q] = 1.0 if q == phase else 0.0
+        j += n_ph
+        e = ends[min(phase + 1, n_ph)]
+        o[j] = e[R_POS] - px
+        o[j + 1] = e[R_POS + 1] - py
+        o[j + 2] = e[R_POS + 2] - pz
+        ce, se = _yaw_diff(heading[0], heading[1], e)
+        o[j + 3] = -se
+        o[j + 4] = ce
+    for q in range(obs.shape[1]):  # clip into the Box (float32 rounding stays inside it)
+        o[q] = min(max(o[q], obs_lo[q]), -obs_lo[q])
+
+
+@inline
+def _pow_int(x, n):
+    """x ** n for a small integer n >= 1, by multiplication."""
+    y = x
+    for _ in range(n - 1):
+        y *= x
+    return y
+
+
+@inline
+def _kinematics(s, ref, k):
+    """Rotation rows, heading (cos, sin of the yaw), position and velocity errors and the yaw
+    error (cos, sin, angle) against the reference row k, and its phase. No trigonometry but
+    one atan2: sines and cosines of yaw differences come from the heading vector and the
+    tabulated cos/sin of the reference yaw."""
+    rot = _rotation(s)
+    hx, hy = rot[0], rot[3]  # body x projected on the ground, yaw = atan2(hy, hx)
+    h = math.sqrt(hx * hx + hy * hy)
+    cy, sy = (hx / h, hy / h) if h > 0.0 else (1.0, 0.0)
+    r = ref[0, k]
+    e_pos = (s[0] - r[R_POS], s[1] - r[R_POS + 1], s[2] - r[R_POS + 2])
+    e_vel = (s[3] - r[R_VEL], s[4] - r[R_VEL + 1], s[5] - r[R_VEL + 2])
+    ce, se = _yaw_diff(cy, sy, r)
+    return rot, (cy, sy), e_pos, e_vel, (ce, se, math.atan2(se, ce)), int(r[R_PHASE])
+
+
+@inline
+def _yaw_diff(cy, sy, r):
+    """cos and sin of (yaw - reference yaw of table row r)."""
+    return cy * r[R_COS] + sy * r[R_SIN], sy * r[R_COS] - cy * r[R_SIN]
+
+
+@inline
+def _command(x, ec):
+    """The action map for one rotor: (command [rad/s], deviation in [-1, 1] for the effort
+    term). Out-of-range values act as the bound."""
+    w_h, w_max = ec[E_W_HOVER], ec[E_W_MAX]
+    if ec[E_NORMALIZED] > 0:
+        x = min(max(x, -1.0), 1.0)
+        return (w_h * (1.0 + x) if x < 0.0 else w_h + x * (w_max - w_h)), x
+    c = min(max(x, 0.0), w_max)
+    return c, c / w_max * 2.0 - 1.0
+
+
+@jit  # not inlined: numba's parfor analysis trips over IR-inlined tuples
+def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
+              term, info):
+    """One control step of vehicle i (see the module docstring)."""
+    # ---- action map; out-of-range values act as the bound
+    c0, e0 = _command(a[i, 0], ec)
+    c1, e1 = _command(a[i, 1], ec)
+    c2, e2 = _command(a[i, 2], ec)
+    c3, e3 = _command(a[i, 3], ec)
+    eff = 0.25 * (e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3)
+    if ec[E_NOISE] > 0 and ec[E_ACT_NOISE] > 0:
+        an = ec[E_ACT_NOISE]
+        c0, c1 = c0 * (1.0 + an * noise[i, 12]), c1 * (1.0 + an * noise[i, 13])
+        c2, c3 = c2 * (1.0 + an * noise[i, 14]), c3 * (1.0 + an * noise[i, 15])
+    nd = int(ec[E_DELAY])
+    if nd > 0:  # the motors get the command of nd steps ago
+        for d in range(nd):
+            for r in range(4):
+                delay[d, i, r] = delay[d + 1, i, r]
+        delay[nd, i, 0], delay[nd, i, 1], delay[nd, i, 2], delay[nd, i, 3] = c0, c1, c2, c3
+        c0, c1, c2, c3 = delay[0, i, 0], delay[0, i, 1], delay[0, i, 2], delay[0, i, 3]
+    if ec[E_NOISE] > 0 and ec[E_GUST_STD] > 0:  # Ornstein-Uhlenbeck gust
+        phi = ec[E_GUST_PHI]
+        g = ec[E_GUST_STD] * math.sqrt(1.0 - phi * phi)
+        for r in range(3):
+            vb[i, V_GUST + r] = phi * vb[i, V_GUST + r] + g * noise[i, r]
+    fe = (vb[i, V_WIND] + vb[i, V_GUST], vb[i, V_WIND + 1] + vb[i, V_GUST + 1],
+          vb[i, V_WIND + 2] + vb[i, V_GUST + 2])
+    # ---- dynamics (ground plane on)
+    p = params[i if params.shape[0] > 1 else 0]
+    s, w = dyn.load_state(state[i])
+    cmd = dyn.clip_cmds((c0, c1, c2, c3), p[P_WMAX])
+    s, w, touch = dyn.advance(p, s, w, cmd, fe, (0.0, 0.0, 0.0),
+                              ec[E_DT], int(ec[E_SUBSTEPS]), int(ec[E_INTEG]), ec[E_DRAG] > 0,
+                              True)
+    dyn.store_state(state[i], s, w)
+    vb[i, V_K] += 1.0
+    vb[i, V_STEPS] += 1.0
+    k = int(vb[i, V_K])
+    dt = ec[E_DT]
+    t = k * dt
+    # ---- evaluation (a non-finite state is scored as a crash from a safe stand-in)
+    finite = True
+    for r in range(13):
+        finite = finite and math.isfinite(s[r])
+    for r in range(4):
+        finite = finite and math.isfinite(w[r])
+    if not finite:
+        s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+        w = (0.0, 0.0, 0.0, 0.0)
+    rot, heading, e_pos, e_vel, yaw_e, phase = _kinematics(s, ref, k)
+    yaw_err = yaw_e[2]
+    out_of_volume = False
+    for r in range(3):
+        out_of_volume = (out_of_volume or s[r] < tc[C.C_VOL_LO + r]
+                         or s[r] > tc[C.C_VOL_HI + r])
+    td = not math.isnan(touch)
+    airborne = vb[i, V_AIRBORNE] > 0.5
+    crash_td = C.touchdown_is_crash(tc, touch, rot[8], airborne)
+    landing = False
+    if tc[C.C_ON_GROUND] > 0:
+        landing = td and airborne
+        if s[2] > tc[C.C_AIRBORNE_H]:
+            vb[i, V_AIRBORNE] = 1.0
+    too_tilted = rot[8] < tc[C.C_COS_MAX_TILT]
+    crashed = (not finite) or out_of_volume or too_tilted or crash_td
+    landed = landing and not crashed
+    # ---- reward
+    err = math.sqrt(e_pos[0] ** 2 + e_pos[1] ** 2 + e_pos[2] ** 2)
+    ev = math.sqrt(e_vel[0] ** 2 + e_vel[1] ** 2 + e_vel[2] ** 2)
+    om2 = s[10] ** 2 + s[11] ** 2 + s[12] ** 2
+    rr = info[i, I_R0:I_R0 + 7]
+    if finite:
+        broad = math.exp(-err / SCALE_POS)
+        rr[0] = W_POS * 0.5 * (broad + _pow_int(broad, POS_FINE_POWER))  # the fine term
+        rr[1] = W_VEL * math.exp(-ev / SCALE_VEL)
+        rr[2] = W_HEAD * (0.5 * math.exp(-abs(yaw_err) / SCALE_YAW)
+                          + 0.25 * (1.0 + yaw_e[0]))
+        rr[3] = W_ALIVE
+        rr[4] = -min(W_RATE * om2, RATE_CAP)
+        rr[5] = -min(W_EFFORT * eff, EFFORT_CAP)
+    else:
+        rr[:6] = 0.0
+    rr[6] = -CRASH_PENALTY if crashed else 0.0
+    acc = vb[i, V_ACC:]
+    if tc[C.C_ON_GROUND] > 0:
+        ok, quality = C.landing_quality(tc, s, touch, rot[8])
+        if landed:
+            # Paid for the steps from the reference's own touchdown on, and fading to nothing
+            # for touchdowns up to LANDING_RAMP_S ahead of it, so that rushing to the pad
+            # never pays, discounted or not. (It did: paid from the touchdown itself, a policy
+            # landed 5 s early and tracked nothing on the way.)
+            t_ref = tc[C.C_T_REF_LAND]
+            ramp = min(max(1.0 - (t_ref - t) / LANDING_RAMP_S, 0.0), 1.0)
+            rr[6] += ramp * quality * R_MAX * max(tc[C.C_DURATION] - max(t, t_ref), 0.0) / dt
+            if ok:
+                acc[C.A_TD_OK] = 1.0
+        if landed or crash_td:
+            vb[i, V_TOUCHDOWN] = touch
+    rew = rr[0] + rr[1] + rr[2] + rr[3] + rr[4] + rr[5] + rr[6]
+    # ---- task checks and metrics
+    C.check_step(tc, acc, t, dt, s[0:3], s[3:6], yaw_err, heading, e_pos, phase)
+    vb[i, V_SQ_ERR] += err * err
+    vb[i, V_MAX_ERR] = max(vb[i, V_MAX_ERR], err)
+    vb[i, V_MAX_HEAD] = max(vb[i, V_MAX_HEAD], abs(yaw_err))
+    kt = ec[E_KT_NOMINAL]
+    watts = 0.0
+    for r in range(4):
+        watts += power_per_rotor(kt * w[r] * w[r])
+    vb[i, V_ENERGY] += watts * dt / 3600.0
+    vb[i, V_RETURN] += rew
+    if landed:
+        vb[i, V_LANDED] = 1.0
+    reward[i] = rew
+    term[i] = crashed or landed
+    row = info[i]
+    row[I_T] = t
+    row[I_POS_ERR] = err
+    row[I_YAW_ERR] = yaw_err
+    row[I_PHASE] = phase
+    row[I_TD] = 1.0 if td else 0.0
+    row[I_TD_SPEED] = touch if td else 0.0
+    row[I_CRASHED] = 1.0 if crashed else 0.0
+    row[I_LANDED] = 1.0 if landed else 0.0
+    _summary(i, vb, tc, ec, crashed, row)
+    _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, vb, ref, ends, ec,
+                 obs_lo, obs, True)
+
+
+@inline
+def _summary(i, vb, tc, ec, crashed, row):
+    """The episode summary as if the episode ended now, into the info row's summary columns."""
+    n = max(vb[i, V_STEPS], 1.0)
+    landed = vb[i, V_LANDED] > 0.5
+    td = vb[i, V_TOUCHDOWN]
+    j = I_SUCCESS
+    row[j] = 1.0 if C.success(tc, vb[i, V_ACC:], crashed and not landed, landed,
+                              vb[i, V_K] * ec[E_DT]) else 0.0
+    row[j + 1] = math.sqrt(vb[i, V_SQ_ERR] / n)
+    row[j + 2] = vb[i, V_MAX_ERR]
+    row[j + 3] = vb[i, V_MAX_HEAD] * 180.0 / np.pi
+    row[j + 4] = vb[i, V_ENERGY]
+    row[j + 5] = vb[i, V_ENERGY] / ec[E_BATTERY_WH]
+    row[j + 6] = 0.0 if math.isnan(td) else 1.0
+    row[j + 7] = 0.0 if math.isnan(td) else td
+    row[j + 8] = vb[i, V_RETURN]
+    row[j + 9] = vb[i, V_STEPS]
+
+
+@jit
+def step(a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward, term, info):
+    """All vehicles, one core."""
+    for i in range(state.shape[0]):
+        _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
+                  term, info)
+
+
+@jit_parallel
+def step_parallel(a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
+                  term, info):
+    """All vehicles spread over all cores."""
+    for i in prange(state.shape[0]):
+        _step_one(np.int64(i), a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs,
+                  reward, term, info)
+
+
+@jit
+def observe(mask, state, vb, noise, ref, ends, ec, obs_lo, obs):
+    """Observations of the vehicles in `mask` at their current state (after a reset)."""
+    for i in range(state.shape[0]):
+        if mask[i]:
+            s, w = dyn.load_state(state[i])
+            k = int(vb[i, V_K])
+            rot, heading, e_pos, e_vel, yaw_e, phase = _kinematics(s, ref, k)
+            _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, vb, ref,
+                         ends, ec, obs_lo, obs, False)

@@ -1,0 +1,42 @@
+"""Array layouts shared by the compiled env step (`kernels`) and `QuadCore` (written once, here).
+
+Per-vehicle buffer `vb` (N, VB_DIM) float64: everything an episode carries besides the 17-value
+simulator state. Info columns `INFO_KEYS` (N, INFO_DIM) float64: what each step reports.
+"""
+
+from __future__ import annotations
+
+from ..tasks.checks import A_DIM
+
+# ---- per-vehicle buffer
+V_ERR_AVG = 0  # 0:3 moving average of the observed position error [m]
+V_GUST = 3  # 3:6 gust force, world [N]
+V_WIND = 6  # 6:9 mean wind force, world [N]
+V_SQ_ERR, V_MAX_ERR, V_MAX_HEAD, V_ENERGY, V_RETURN, V_TOUCHDOWN = 9, 10, 11, 12, 13, 14
+V_AIRBORNE, V_LANDED = 15, 16  # flags 1/0: climbed above the airborne height; has landed
+V_K, V_STEPS = 17, 18  # reference index k (t = k dt) and steps in this episode (integers)
+V_ACC = 19  # 19:23 the task's accumulators (quad_env.tasks.checks A_*)
+VB_DIM = V_ACC + A_DIM
+
+# ---- reference tables: (1 + previews, K, REF_DIM), row k = the reference at t = k dt (+ h)
+R_POS, R_VEL, R_YAW, R_PHASE, R_COS, R_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
+REF_DIM = 10
+
+# ---- info columns, in this order (bool and int ones are converted for the info dicts)
+REWARD_KEYS = ("position", "velocity", "heading", "alive", "rates", "effort", "terminal")
+STEP_KEYS = ("t", "pos_err", "yaw_err", "phase", "touchdown", "touchdown_speed", "crashed",
+             "landed") + tuple("reward_" + k for k in REWARD_KEYS)
+SUMMARY_KEYS = ("is_success", "pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_wh",
+                "battery_fraction", "has_touchdown", "touchdown_speed_final", "episode_return",
+                "episode_steps")
+INFO_KEYS = STEP_KEYS + SUMMARY_KEYS
+INFO_DIM = len(INFO_KEYS)
+I_ = {k: j for j, k in enumerate(INFO_KEYS)}  # column of each key
+BOOL_KEYS = ("touchdown", "crashed", "landed", "is_success", "has_touchdown")
+INT_KEYS = ("phase", "episode_steps")
+
+# ---- env constants vector `ec` (float64): time step, dynamics, action map, perturbations
+(E_DT, E_SUBSTEPS, E_INTEG, E_DRAG, E_W_HOVER, E_W_MAX, E_NORMALIZED, E_N_PREV, E_PHASE_OBS,
+ E_N_PHASES, E_ERR_DECAY, E_KT_NOMINAL, E_BATTERY_WH, E_ACT_NOISE, E_GUST_STD, E_GUST_PHI,
+ E_OBS_POS, E_OBS_VEL, E_OBS_RATE, E_NOISE, E_DELAY) = range(21)
+E_DIM = 21
