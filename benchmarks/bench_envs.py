@@ -23,6 +23,7 @@ def bench_single(env_id, steps):
     env = gym.make(env_id)
     env.reset(seed=0)
     a = np.zeros(4, np.float32)
+    env.step(a)  # compile (or load the compiled code) outside the timing
     t0 = time.perf_counter()
     for _ in range(steps):
         _, _, te, tr, _ = env.step(a)

@@ -1,36 +1,35 @@
 """Attitude conversions. Quaternions are (w, x, y, z), unit, rotating body vectors into the world.
 
 Euler angles are ZYX (yaw psi, pitch theta, roll phi) with R = Rz(psi) Ry(theta) Rx(phi), as the
-AE352 report names it (section IV.B). All functions take a leading batch axis. The compiled dynamics
-write R(q) out inline per vehicle lane (for SIMD); tests pin it to `quat_to_rotmat` through the
-thrust direction and torque-sign checks.
+AE352 report names it (section IV.B). The numpy functions take a leading batch axis; the compiled
+dynamics and env step use the scalar `rotmat_rows` (inlined per vehicle).
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
 
 
 @njit(cache=True, inline="always")
-def quat_to_rotmat_scalar(qw, qx, qy, qz, out):
-    """Write R(q) (3x3, body to world) into `out`; q need not be unit (it is normalised)."""
+def rotmat_rows(qw, qx, qy, qz):
+    """R(q) (body to world) as 9 values, row-major; q need not be unit (it is normalised).
+
+    The one formula: the compiled dynamics and env step call it per vehicle (inlined)."""
     s = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
-    out[0, 0] = 1.0 - s * (qy * qy + qz * qz)
-    out[0, 1] = s * (qx * qy - qw * qz)
-    out[0, 2] = s * (qx * qz + qw * qy)
-    out[1, 0] = s * (qx * qy + qw * qz)
-    out[1, 1] = 1.0 - s * (qx * qx + qz * qz)
-    out[1, 2] = s * (qy * qz - qw * qx)
-    out[2, 0] = s * (qx * qz - qw * qy)
-    out[2, 1] = s * (qy * qz + qw * qx)
-    out[2, 2] = 1.0 - s * (qx * qx + qy * qy)
+    return (1.0 - s * (qy * qy + qz * qz), s * (qx * qy - qw * qz), s * (qx * qz + qw * qy),
+            s * (qx * qy + qw * qz), 1.0 - s * (qx * qx + qz * qz), s * (qy * qz - qw * qx),
+            s * (qx * qz - qw * qy), s * (qy * qz + qw * qx), 1.0 - s * (qx * qx + qy * qy))
 
 
 @njit(cache=True)
 def _quat_to_rotmat_batch(q, out):
     for i in range(q.shape[0]):
-        quat_to_rotmat_scalar(q[i, 0], q[i, 1], q[i, 2], q[i, 3], out[i])
+        r = rotmat_rows(q[i, 0], q[i, 1], q[i, 2], q[i, 3])
+        for k in range(9):
+            out[i, k // 3, k % 3] = r[k]
 
 
 def quat_to_rotmat(quat_wxyz: np.ndarray) -> np.ndarray:
@@ -71,18 +70,31 @@ def rotmat_to_quat(rotmat: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
+@njit(cache=True, inline="always")
+def euler_zyx_to_quat_scalar(roll, pitch, yaw):
+    """ZYX Euler angles [rad] -> quaternion (w, x, y, z) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
+    cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
+    cp, sp = math.cos(0.5 * pitch), math.sin(0.5 * pitch)
+    cy, sy = math.cos(0.5 * yaw), math.sin(0.5 * yaw)
+    return (cy * cp * cr + sy * sp * sr, cy * cp * sr - sy * sp * cr,
+            cy * sp * cr + sy * cp * sr, sy * cp * cr - cy * sp * sr)
+
+
+@njit(cache=True)
+def _euler_to_quat_batch(roll, pitch, yaw, out):
+    for i in range(out.shape[0]):
+        out[i, 0], out[i, 1], out[i, 2], out[i, 3] = euler_zyx_to_quat_scalar(roll[i], pitch[i],
+                                                                              yaw[i])
+
+
 def euler_zyx_to_quat(roll: np.ndarray, pitch: np.ndarray, yaw: np.ndarray) -> np.ndarray:
     """ZYX Euler angles [rad] -> (N, 4) quaternion wxyz of R = Rz(yaw) Ry(pitch) Rx(roll)."""
-    roll, pitch, yaw = (np.atleast_1d(np.asarray(a, dtype=np.float64)) for a in (roll, pitch, yaw))
-    cr, sr = np.cos(roll / 2), np.sin(roll / 2)
-    cp, sp = np.cos(pitch / 2), np.sin(pitch / 2)
-    cy, sy = np.cos(yaw / 2), np.sin(yaw / 2)
-    return np.stack([
-        cy * cp * cr + sy * sp * sr,
-        cy * cp * sr - sy * sp * cr,
-        cy * sp * cr + sy * cp * sr,
-        sy * cp * cr - cy * sp * sr,
-    ], axis=-1)
+    roll, pitch, yaw = np.broadcast_arrays(*(np.atleast_1d(np.asarray(a, dtype=np.float64))
+                                             for a in (roll, pitch, yaw)))
+    out = np.empty(roll.shape + (4,))
+    flat = out.reshape(-1, 4)
+    _euler_to_quat_batch(roll.ravel(), pitch.ravel(), yaw.ravel(), flat)
+    return flat.reshape(out.shape)
 
 
 def quat_to_euler_zyx(quat_wxyz: np.ndarray) -> np.ndarray:

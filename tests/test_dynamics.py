@@ -125,7 +125,7 @@ def test_rk4_global_order_is_four():
 def test_batched_equals_single_runs_bit_for_bit():
     p = vehicles.get("ae352")
     rng = np.random.default_rng(0)
-    n, steps = 300, 50  # above PARALLEL_MIN_VEHICLES, and not a multiple of the block size
+    n, steps = 300, 50  # above PARALLEL_MIN_VEHICLES, and not a multiple of kernels.CHUNK
     s = d.hover_state(p, n, pos_w=(0, 0, 5))
     s[:, 6:10] = euler_zyx_to_quat(*rng.uniform(-0.3, 0.3, (3, n)))
     s[:, 10:13] = rng.normal(0, 0.5, (n, 3))
@@ -133,10 +133,23 @@ def test_batched_equals_single_runs_bit_for_bit():
     params = [p.replace(mass=p.mass * f) for f in rng.uniform(0.9, 1.1, n)]
     kw = dict(drag=True, ground=True, ext_force_w=rng.normal(0, 0.1, (n, 3)))
     batch = d.rollout(params, s, cmds, 0.01, substeps=2, **kw)
-    for i in (0, 1, 31, 32, 257, n - 1):
+    for i in (0, 1, 63, 64, 257, n - 1):
         single = d.rollout(params[i], s[i:i + 1], cmds[:, i:i + 1], 0.01, substeps=2, drag=True,
                            ground=True, ext_force_w=kw["ext_force_w"][i])
         assert np.array_equal(batch[:, i], single[:, 0])
+
+
+def test_rollout_into_a_given_buffer():
+    p = vehicles.get("ae352")
+    s = d.hover_state(p, 3)
+    cmds = p.hover_rotor_speed * np.random.default_rng(2).uniform(0.9, 1.1, (40, 3, 4))
+    buf = np.full((41, 3, 17), np.nan)
+    traj = d.rollout(p, s, cmds, 0.02, out=buf)
+    assert traj is buf and np.array_equal(buf, d.rollout(p, s, cmds, 0.02))
+    with pytest.raises(ValueError, match=r"\(41, 3, 17\)"):
+        d.rollout(p, s, cmds, 0.02, out=np.zeros((40, 3, 17)))
+    with pytest.raises(ValueError, match="float64"):
+        d.rollout(p, s, cmds, 0.02, out=np.zeros((41, 3, 17), np.float32))
 
 
 def test_stepper_equals_rollout():

@@ -67,14 +67,21 @@ def _check_state(state: np.ndarray) -> np.ndarray:
 
 
 def _check_cmds(cmds: np.ndarray, n: int, ndim: int) -> np.ndarray:
+    """Shape and dtype; finiteness is checked inside the kernels (`_raise_if_bad`)."""
     c = np.ascontiguousarray(cmds, dtype=np.float64)
     want = "(T, N, 4)" if ndim == 3 else "(N, 4)"
     if c.ndim != ndim or c.shape[-1] != 4 or c.shape[-2] != n:
         raise ValueError(f"rotor commands must have shape {want} with N = {n}, got {c.shape}")
-    if not np.all(np.isfinite(c)):
-        bad = tuple(np.argwhere(~np.isfinite(c))[0])
-        raise ValueError(f"rotor commands must be finite [rad/s]; rotor_cmds{list(bad)} = {c[bad]}")
     return c
+
+
+def _raise_if_bad(bad: np.ndarray, cmds: np.ndarray) -> None:
+    """The kernels leave the flat index of a non-finite command in bad[0] (else -1)."""
+    if bad[0] >= 0:
+        flat = cmds.reshape(-1)
+        k = int(bad[0]) + int(np.flatnonzero(~np.isfinite(flat[bad[0]:bad[0] + 4]))[0])
+        where = [int(j) for j in np.unravel_index(k, cmds.shape)]
+        raise ValueError(f"rotor commands must be finite [rad/s]; rotor_cmds{where} = {flat[k]}")
 
 
 def _check_ext(ext, name: str, steps: int | None, n: int) -> np.ndarray:
@@ -128,7 +135,7 @@ class Trajectory:
 
 
 def simulate(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", drag=False,
-             ground=False, ext_force_w=None, ext_torque_w=None) -> Trajectory:
+             ground=False, ext_force_w=None, ext_torque_w=None, out=None) -> Trajectory:
     """Integrate N vehicles for T control steps of constant rotor commands.
 
     Args:
@@ -144,6 +151,8 @@ def simulate(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", dr
         ground: the plane z = 0 supports the vehicle (default off: free flight).
         ext_force_w: external force, world frame [N], broadcastable to (T, N, 3).
         ext_torque_w: external torque, world frame [N m], broadcastable to (T, N, 3).
+        out: optional (T + 1, N, 17) float64 C-contiguous array to write the states into (saves
+            allocating, and the operating system zeroing, a fresh trajectory on every call).
 
     Returns:
         Trajectory with the (T + 1, N, 17) states and (T, N) touchdown speeds.
@@ -156,19 +165,28 @@ def simulate(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", dr
     p = _check_params(params, n)
     fe = _check_ext(ext_force_w, "ext_force_w", steps, n)
     te = _check_ext(ext_torque_w, "ext_torque_w", steps, n)
-    out = np.empty((steps + 1, n, STATE_DIM))
+    want = (steps + 1, n, STATE_DIM)
+    if out is None:
+        out = np.empty(want)
+    elif (not isinstance(out, np.ndarray) or out.shape != want or out.dtype != np.float64
+          or not out.flags.c_contiguous):
+        raise ValueError(f"out must be a C-contiguous float64 array of shape {want}, got "
+                         f"{getattr(out, 'shape', type(out).__name__)} "
+                         f"{getattr(out, 'dtype', '')}")
     out[0] = s0
     touch = np.empty((steps, n))
+    bad = np.full(1, -1, dtype=np.int64)
     kernel = kernels.run_parallel if n >= PARALLEL_MIN_VEHICLES else kernels.run_serial
     kernel(p, s0, cmds, fe, te, float(dt), int(substeps), integ, int(bool(drag)),
-           int(bool(ground)), out, touch)
+           int(bool(ground)), out, touch, bad)
+    _raise_if_bad(bad, cmds)
     return Trajectory(out, touch)
 
 
-def rollout(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", **effects):
-    """The (T + 1, N, 17) trajectory of `simulate` (same arguments and effect options)."""
+def rollout(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", **options):
+    """The (T + 1, N, 17) trajectory of `simulate` (same arguments, effect options and `out`)."""
     return simulate(params, state0, rotor_cmds, dt, substeps=substeps, integrator=integrator,
-                    **effects).states
+                    **options).states
 
 
 class Stepper:
@@ -186,6 +204,7 @@ class Stepper:
         self.touchdown = np.full((1, n), np.nan)
         self._zero = np.zeros((1, 1, 3))
         self._no_record = np.empty((0, n, STATE_DIM))
+        self._bad = np.full(1, -1, dtype=np.int64)
         self._kernel = kernels.run_parallel if n >= PARALLEL_MIN_VEHICLES else kernels.run_serial
 
     def set_params(self, params) -> None:
@@ -200,8 +219,12 @@ class Stepper:
         """
         fe = self._zero if ext_force_w is None else ext_force_w[None]
         te = self._zero if ext_torque_w is None else ext_torque_w[None]
-        self._kernel(self.params, state, rotor_cmds[None], fe, te, self.dt, self.substeps,
-                     self.integ, self.drag, self.ground, self._no_record, self.touchdown)
+        cmds = rotor_cmds[None]
+        self._bad[0] = -1
+        self._kernel(self.params, state, cmds, fe, te, self.dt, self.substeps,
+                     self.integ, self.drag, self.ground, self._no_record, self.touchdown,
+                     self._bad)
+        _raise_if_bad(self._bad, cmds)
         return self.touchdown[0]
 
 
@@ -210,6 +233,10 @@ def derivative(params, state, rotor_cmds, *, drag=False, ext_force_w=None, ext_t
     s = _check_state(state)
     n = s.shape[0]
     cmds = _check_cmds(rotor_cmds, n, 2)
+    if not np.isfinite(cmds).all():
+        bad = tuple(np.argwhere(~np.isfinite(cmds))[0])
+        raise ValueError(f"rotor commands must be finite [rad/s]; rotor_cmds{list(bad)} = "
+                         f"{cmds[bad]}")
     out = np.empty_like(s)
     kernels.derivative_batch(_check_params(params, n), s, cmds,
                              _check_ext(ext_force_w, "ext_force_w", None, n),

@@ -24,12 +24,16 @@ import math
 import numpy as np
 from numba import njit, prange
 
+from ..rotations import rotmat_rows
 from .layout import (P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_INV_I, P_INV_MASS, P_IXX, P_IYY,
                      P_IZZ, P_KM, P_KT, P_TAU, P_WMAX)
 
 CACHE = True  # compiled code is cached next to the sources (numba's __pycache__)
-# No fast-math: results must not depend on how the compiler reorders a vehicle's arithmetic.
-FASTMATH = False
+# Fast-math without its no-NaN/no-inf assumptions (NaN marks "no touchdown" and non-finite
+# states must stay detectable): fused multiply-adds, reassociation, reciprocals. Measured +40 %
+# (9.0 M against 6.2 M vehicle-steps/s on one core). Every vehicle runs the same instructions,
+# so a vehicle still gets the same bits alone or in a batch (a test checks it).
+FASTMATH = {"contract", "arcp", "nsz", "reassoc"}
 
 jit = njit(cache=CACHE, error_model="numpy", fastmath=FASTMATH)
 jit_parallel = njit(cache=CACHE, error_model="numpy", fastmath=FASTMATH, parallel=True)
@@ -61,17 +65,8 @@ def derivative(p, s, w, fe, te, drag):
     w4 = w[3] * w[3]
     thrust = kt * (w1 + w2 + w3 + w4)
     qw, qx, qy, qz = s[6], s[7], s[8], s[9]
-    # R(q) for a not-quite-unit q inside an RK4 stage: scale by 2 / |q|^2
-    sc = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
-    r00 = 1.0 - sc * (qy * qy + qz * qz)
-    r01 = sc * (qx * qy - qw * qz)
-    r02 = sc * (qx * qz + qw * qy)
-    r10 = sc * (qx * qy + qw * qz)
-    r11 = 1.0 - sc * (qx * qx + qz * qz)
-    r12 = sc * (qy * qz - qw * qx)
-    r20 = sc * (qx * qz - qw * qy)
-    r21 = sc * (qy * qz + qw * qx)
-    r22 = 1.0 - sc * (qx * qx + qy * qy)
+    # R(q), normalised: q is not quite unit inside an RK4 stage
+    r00, r01, r02, r10, r11, r12, r20, r21, r22 = rotmat_rows(qw, qx, qy, qz)
     vx, vy, vz = s[3], s[4], s[5]
     fx = r02 * thrust + fe[0]
     fy = r12 * thrust + fe[1]
@@ -149,17 +144,22 @@ def _lag(w, c, e):
 
 
 @inline
-def advance(p, s, w, c, fe, te, dt, substeps, integ, drag, ground):
+def motor_decay(p, h):
+    """exp(-h / (2 tau)): the motor lag's decay over half a substep h (0 for an ideal motor)."""
+    tau = p[P_TAU]
+    return math.exp(-0.5 * h / tau) if tau > 0.0 else 0.0
+
+
+@inline
+def advance(p, s, w, c, fe, te, dt, substeps, integ, drag, ground, e_half):
     """One control step of `dt` [s] for one vehicle: (s, w, touchdown speed or NaN).
 
     s: 13-tuple rigid state, w: 4-tuple rotor speeds, c: 4-tuple commands (already clipped),
-    fe, te: 3-tuples. The touchdown speed is the vertical speed [m/s] at the vehicle's first
-    touchdown on the ground plane within the step.
+    fe, te: 3-tuples, e_half: motor_decay(p, dt / substeps). The touchdown speed is the
+    vertical speed [m/s] at the vehicle's first touchdown on the ground plane within the step.
     """
     h = dt / substeps
-    tau = p[P_TAU]
-    e_start = 1.0 if tau > 0.0 else 0.0  # an ideal motor is at its command
-    e_half = math.exp(-0.5 * h / tau) if tau > 0.0 else 0.0
+    e_start = 1.0 if p[P_TAU] > 0.0 else 0.0  # an ideal motor is at its command
     e_full = e_half * e_half
     touch = np.nan
     for _ in range(substeps):
@@ -224,23 +224,35 @@ CHUNK = 64  # vehicles advanced together, step by step (cache: their rows of the
 
 @jit
 def _run_chunk(k, params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out,
-               touch_out):
+               touch_out, bad):
     """Vehicles of chunk k through all T steps, `states` updated in place; each step is also
     recorded into out[t + 1] unless `out` has no rows. Time runs outside the vehicles, so each
     step reads and writes contiguous rows (measured: vehicle-outer order was 3x slower at
-    N = 64, striding through memory)."""
+    N = 64, striding through memory). A non-finite command stops the chunk and leaves its flat
+    index in bad[0] (checked here rather than by a separate pass over the commands in numpy,
+    which cost 5 % of a rollout)."""
     n = states.shape[0]
     record = out.shape[0] > 0
+    i0, i1 = k * CHUNK, min((k + 1) * CHUNK, n)
+    decay = np.empty(i1 - i0)  # per vehicle, once per call rather than once per step
+    for i in range(i0, i1):
+        decay[i - i0] = motor_decay(params[i if params.shape[0] > 1 else 0], dt / substeps)
     for t in range(cmds.shape[0]):
         tf = t if fext.shape[0] > 1 else 0
         tt = t if text.shape[0] > 1 else 0
-        for i in range(k * CHUNK, min((k + 1) * CHUNK, n)):
+        for i in range(i0, i1):
             p = params[i if params.shape[0] > 1 else 0]
             s, w = load_state(states[i])
-            c = clip_cmds(cmds[t, i], p[P_WMAX])
+            ct = cmds[t, i]
+            if not (math.isfinite(ct[0]) and math.isfinite(ct[1]) and math.isfinite(ct[2])
+                    and math.isfinite(ct[3])):
+                bad[0] = (t * n + i) * 4
+                return
+            c = clip_cmds(ct, p[P_WMAX])
             fe = vec3(fext[tf, i if fext.shape[1] > 1 else 0])
             te = vec3(text[tt, i if text.shape[1] > 1 else 0])
-            s, w, touch = advance(p, s, w, c, fe, te, dt, substeps, integ, drag, ground)
+            s, w, touch = advance(p, s, w, c, fe, te, dt, substeps, integ, drag, ground,
+                                  decay[i - i0])
             touch_out[t, i] = touch
             store_state(states[i], s, w)
             if record:
@@ -248,20 +260,22 @@ def _run_chunk(k, params, states, cmds, fext, text, dt, substeps, integ, drag, g
 
 
 @jit
-def run_serial(params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out, touch):
+def run_serial(params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out, touch,
+               bad):
     """Integrate all vehicles on one core (see `_run_chunk`)."""
     for k in range((states.shape[0] + CHUNK - 1) // CHUNK):
         _run_chunk(k, params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out,
-                   touch)
+                   touch, bad)
 
 
 @jit_parallel
-def run_parallel(params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out, touch):
+def run_parallel(params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out, touch,
+                 bad):
     """Integrate all vehicles, chunks spread over all cores (see `_run_chunk`)."""
     for k in prange((states.shape[0] + CHUNK - 1) // CHUNK):
         # np.int64: a prange index is unsigned, and unsigned with signed unifies to float
         _run_chunk(np.int64(k), params, states, cmds, fext, text, dt, substeps, integ, drag,
-                   ground, out, touch)
+                   ground, out, touch, bad)
 
 
 @jit

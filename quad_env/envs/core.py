@@ -18,13 +18,13 @@ from ..rotations import euler_zyx_to_quat
 from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
 from . import kernels
-from .layout import (BOOL_KEYS, E_ACT_NOISE, E_BATTERY_WH, E_DELAY, E_DIM, E_DRAG, E_DT,
-                     E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_N_PHASES,
-                     E_N_PREV, E_NOISE, E_NORMALIZED, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
-                     E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, INFO_DIM, INFO_KEYS, INT_KEYS,
-                     R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, REF_DIM, REWARD_KEYS,
-                     SUMMARY_KEYS, V_ACC, V_AIRBORNE, V_ERR_AVG, V_K, V_STEPS, V_TOUCHDOWN,
-                     V_WIND, VB_DIM)
+from .layout import (BOOL_KEYS, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DIM,
+                     E_DRAG, E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL,
+                     E_MAX_STEPS, E_N_PHASES, E_N_PREV, E_NOISE, E_NORMALIZED, E_OBS_POS,
+                     E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, INFO_DIM,
+                     INFO_KEYS, INT_KEYS, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, REF_DIM,
+                     REWARD_KEYS, SUMMARY_KEYS, V_ACC, V_AIRBORNE, V_ERR_AVG, V_K, V_STEPS,
+                     V_TOUCHDOWN, V_WIND, VB_DIM)
 from .profiles import Profile, resolve
 
 R_MAX = kernels.R_MAX  # best possible step reward
@@ -38,8 +38,10 @@ POS_ERR_MAX, VEL_MAX, RATE_MAX = 10.0, 20.0, 40.0
 NOISE_BLOCK = 256  # per-vehicle noise is drawn in blocks of this many steps
 # columns of a step's noise: gust 0:3, observed position 3:6, velocity 6:9, rates 9:12, rotors 12:16
 NOISE_DIM = 16
-# uniform draws per reset: start time 0, offsets 1:13, parameter factors 13:20, wind 20:22
+# uniform draws per reset: start time 0, offsets 1:13, parameter factors 13:20, wind 20:22;
+# drawn in blocks of RESET_BLOCK resets per vehicle (one Generator call per block, not per reset)
 RESET_DRAWS = 22
+RESET_BLOCK = 16
 
 
 class QuadCore:
@@ -94,6 +96,7 @@ class QuadCore:
         ec[E_OBS_POS], ec[E_OBS_VEL], ec[E_OBS_RATE] = (prof.obs_noise_pos, prof.obs_noise_vel,
                                                        prof.obs_noise_rate)
         ec[E_NOISE], ec[E_DELAY] = prof.per_step_noise, prof.action_delay_steps
+        ec[E_ALWAYS_SUMMARY] = 1.0
         self.ec = ec
         self.tc = task.constants()
         self.state = np.zeros((n, dynamics.STATE_DIM))
@@ -102,6 +105,8 @@ class QuadCore:
         self.delay = np.zeros((prof.action_delay_steps + 1, n, 4))
         self.noise = np.zeros((n, NOISE_BLOCK, NOISE_DIM))
         self.noise_idx = np.full(n, NOISE_BLOCK)
+        self.draws = np.zeros((n, RESET_BLOCK, RESET_DRAWS))
+        self.draws_idx = np.full(n, RESET_BLOCK)
         self._no_noise = np.zeros((n, NOISE_DIM))
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
@@ -220,11 +225,12 @@ class QuadCore:
 
     # ---- reset -------------------------------------------------------------------------------
     def set_rngs(self, rngs: list[np.random.Generator]) -> None:
-        """One Generator per vehicle; buffered per-step noise is discarded (drawn anew)."""
+        """One Generator per vehicle; buffered draws are discarded (drawn anew)."""
         if len(rngs) != self.n:
             raise ValueError(f"need {self.n} generators, got {len(rngs)}")
         self.rngs = list(rngs)
         self.noise_idx[:] = NOISE_BLOCK
+        self.draws_idx[:] = RESET_BLOCK
 
     def reset(self, mask: np.ndarray) -> None:
         """Draw new starts (and perturbations) for the vehicles in `mask`."""
@@ -232,9 +238,11 @@ class QuadCore:
         if idx.size == 0:
             return
         prof, task, m = self.profile, self.task, idx.size
-        x = np.empty((m, RESET_DRAWS))
-        for j, i in enumerate(idx):  # each vehicle draws from its own Generator
-            x[j] = self.rngs[i].random(RESET_DRAWS)
+        for i in idx[self.draws_idx[idx] >= RESET_BLOCK]:  # each from its own Generator
+            self.draws[i] = self.rngs[i].random((RESET_BLOCK, RESET_DRAWS))
+            self.draws_idx[i] = 0
+        x = self.draws[idx, self.draws_idx[idx]]
+        self.draws_idx[idx] += 1
         span = task.reference.start_span if self.random_start_time else 0.0
         k0 = np.floor(x[:, 0] * span / self.dt).astype(np.int64)  # on the control grid
         self._ensure_table(int(k0.max()) + 1)
@@ -289,27 +297,41 @@ class QuadCore:
         return out
 
     # ---- step --------------------------------------------------------------------------------
+    def set_time_limit(self, max_steps: int | None, summary_every_step: bool) -> None:
+        """Truncate episodes after `max_steps` (None: never; the single env leaves it to
+        gymnasium's TimeLimit) and compute the summary columns every step or only at the end
+        of an episode (the vector env reads them only there)."""
+        if max_steps is not None and (int(max_steps) != max_steps or max_steps < 1):
+            raise ValueError(f"max_episode_steps must be a positive integer, got {max_steps!r}")
+        self.ec[E_MAX_STEPS] = 0 if max_steps is None else int(max_steps)
+        self.ec[E_ALWAYS_SUMMARY] = float(summary_every_step)
+
     def step(self, action: np.ndarray):
-        """Advance all vehicles: obs (N, D) float32, reward (N,), terminated (N,) and the info
-        array (N, INFO_DIM) with columns INFO_KEYS (`info_dict` turns it into a dict)."""
+        """Advance all vehicles: obs (N, D) float32, reward (N,), terminated (N,), truncated
+        (N,) and the info array (N, INFO_DIM) with columns INFO_KEYS (`info_dict` turns it into a
+        dict; the summary columns only where set, see `set_time_limit`)."""
         a = self.check_action(action)
         noise = self._noise() if self.profile.per_step_noise else self._no_noise
         self._k_hi += 1
         self._ensure_table(self._k_hi)
         n = self.n
         obs = np.empty((n, self.obs_dim), np.float32)
-        reward, term, info = np.empty(n), np.empty(n, dtype=bool), np.empty((n, INFO_DIM))
+        reward, info = np.empty(n), np.empty((n, INFO_DIM))
+        term, trunc = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
         params = self.packed_all if self.profile.randomizes_params else self.packed
         self._step(a, self.state, params, self.vb, noise, self.delay, self.ref, self._ends,
-                   self.tc, self.ec, self._obs_lo, obs, reward, term, info)
-        return obs, reward, term, info
+                   self.tc, self.ec, self._obs_lo, obs, reward, term, trunc, info)
+        return obs, reward, term, trunc, info
 
     @staticmethod
-    def info_dict(info: np.ndarray, keys=INFO_KEYS) -> dict[str, np.ndarray]:
-        """Info array -> {key: (N,) column}, bool and int keys converted."""
+    def info_dict(info: np.ndarray, keys=INFO_KEYS, rows=None) -> dict[str, np.ndarray]:
+        """Info array -> {key: (N,) column}, bool and int keys converted; with a mask `rows`,
+        the other rows are zero (summary columns are set only where an episode ended)."""
         out = {}
         for k in keys:
             col = info[:, INFO_KEYS.index(k)]
+            if rows is not None:
+                col = np.where(rows, col, 0.0)
             out[k] = col > 0.5 if k in BOOL_KEYS else (col.astype(np.int64) if k in INT_KEYS
                                                         else col)
         return out

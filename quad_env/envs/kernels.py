@@ -21,13 +21,15 @@ from numba import njit, prange
 from ..dynamics import kernels as dyn
 from ..dynamics.layout import P_WMAX
 from ..energy import power_per_rotor
+from ..rotations import rotmat_rows
 from ..tasks import checks as C
-from .layout import (E_BATTERY_WH, E_DELAY, E_DRAG, E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD,
-                     E_INTEG, E_KT_NOMINAL, E_N_PHASES, E_N_PREV, E_NOISE, E_NORMALIZED,
-                     E_OBS_POS, E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER,
-                     E_W_MAX, E_ACT_NOISE, I_, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, V_ACC,
-                     V_AIRBORNE, V_ENERGY, V_ERR_AVG, V_GUST, V_K, V_LANDED, V_MAX_ERR,
-                     V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS, V_TOUCHDOWN, V_WIND)
+from .layout import (E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRAG, E_DT,
+                     E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
+                     E_N_PHASES, E_N_PREV, E_NOISE, E_NORMALIZED, E_OBS_POS, E_OBS_RATE,
+                     E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, I_, R_COS, R_PHASE,
+                     R_POS, R_SIN, R_VEL, V_ACC, V_AIRBORNE, V_ENERGY, V_ERR_AVG, V_GUST, V_K,
+                     V_LANDED, V_MAX_ERR, V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS, V_TOUCHDOWN,
+                     V_WIND)
 
 # Reward weights (per step): every term is bounded so that a step of flight is always worth
 # more than zero and crashing early never pays (docs in the env docstring).
@@ -56,21 +58,13 @@ I_TD, I_TD_SPEED, I_CRASHED, I_LANDED = (I_["touchdown"], I_["touchdown_speed"],
 I_R0 = I_["reward_position"]  # the 7 reward components follow in REWARD_KEYS order
 I_SUCCESS = I_["is_success"]
 
-jit = njit(cache=True, error_model="numpy")
+# The dynamics' floating-point flags (the dynamics are inlined here and must match rollout).
+_FLAGS = dict(cache=True, error_model="numpy", fastmath=dyn.FASTMATH)
+jit = njit(**_FLAGS)
 # Helpers are inlined at numba's IR level: a call that passes arrays costs reference counting
 # (measured: 270 ns of 990 per vehicle-step before inlining).
-inline = njit(cache=True, error_model="numpy", inline="always")
-jit_parallel = njit(cache=True, error_model="numpy", parallel=True)
-
-
-@inline
-def _rotation(s):
-    """Rows of R(q) (body to world) from the rigid state tuple, q of unit norm."""
-    qw, qx, qy, qz = s[6], s[7], s[8], s[9]
-    sc = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
-    return (1.0 - sc * (qy * qy + qz * qz), sc * (qx * qy - qw * qz), sc * (qx * qz + qw * qy),
-            sc * (qx * qy + qw * qz), 1.0 - sc * (qx * qx + qz * qz), sc * (qy * qz - qw * qx),
-            sc * (qx * qz - qw * qy), sc * (qy * qz + qw * qx), 1.0 - sc * (qx * qx + qy * qy))
+inline = njit(inline="always", **_FLAGS)
+jit_parallel = njit(parallel=True, **_FLAGS)
 
 
 @inline
@@ -154,7 +148,7 @@ def _kinematics(s, ref, k):
     error (cos, sin, angle) against the reference row k, and its phase. No trigonometry but
     one atan2: sines and cosines of yaw differences come from the heading vector and the
     tabulated cos/sin of the reference yaw."""
-    rot = _rotation(s)
+    rot = rotmat_rows(s[6], s[7], s[8], s[9])
     hx, hy = rot[0], rot[3]  # body x projected on the ground, yaw = atan2(hy, hx)
     h = math.sqrt(hx * hx + hy * hy)
     cy, sy = (hx / h, hy / h) if h > 0.0 else (1.0, 0.0)
@@ -185,7 +179,7 @@ def _command(x, ec):
 
 @jit  # not inlined: numba's parfor analysis trips over IR-inlined tuples
 def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
-              term, info):
+              term, trunc, info):
     """One control step of vehicle i (see the module docstring)."""
     # ---- action map; out-of-range values act as the bound
     c0, e0 = _command(a[i, 0], ec)
@@ -215,14 +209,13 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
     p = params[i if params.shape[0] > 1 else 0]
     s, w = dyn.load_state(state[i])
     cmd = dyn.clip_cmds((c0, c1, c2, c3), p[P_WMAX])
-    s, w, touch = dyn.advance(p, s, w, cmd, fe, (0.0, 0.0, 0.0),
-                              ec[E_DT], int(ec[E_SUBSTEPS]), int(ec[E_INTEG]), ec[E_DRAG] > 0,
-                              True)
+    dt, substeps = ec[E_DT], int(ec[E_SUBSTEPS])
+    s, w, touch = dyn.advance(p, s, w, cmd, fe, (0.0, 0.0, 0.0), dt, substeps, int(ec[E_INTEG]),
+                              ec[E_DRAG] > 0, True, dyn.motor_decay(p, dt / substeps))
     dyn.store_state(state[i], s, w)
     vb[i, V_K] += 1.0
     vb[i, V_STEPS] += 1.0
     k = int(vb[i, V_K])
-    dt = ec[E_DT]
     t = k * dt
     # ---- evaluation (a non-finite state is scored as a crash from a safe stand-in)
     finite = True
@@ -298,6 +291,8 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
         vb[i, V_LANDED] = 1.0
     reward[i] = rew
     term[i] = crashed or landed
+    steps_max = ec[E_MAX_STEPS]
+    trunc[i] = steps_max > 0 and vb[i, V_STEPS] >= steps_max and not term[i]
     row = info[i]
     row[I_T] = t
     row[I_POS_ERR] = err
@@ -307,7 +302,8 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
     row[I_TD_SPEED] = touch if td else 0.0
     row[I_CRASHED] = 1.0 if crashed else 0.0
     row[I_LANDED] = 1.0 if landed else 0.0
-    _summary(i, vb, tc, ec, crashed, row)
+    if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:  # else the columns are left unset
+        _summary(i, vb, tc, ec, crashed, row)
     _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, vb, ref, ends, ec,
                  obs_lo, obs, True)
 
@@ -333,20 +329,21 @@ def _summary(i, vb, tc, ec, crashed, row):
 
 
 @jit
-def step(a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward, term, info):
+def step(a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward, term, trunc,
+         info):
     """All vehicles, one core."""
     for i in range(state.shape[0]):
         _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
-                  term, info)
+                  term, trunc, info)
 
 
 @jit_parallel
 def step_parallel(a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
-                  term, info):
+                  term, trunc, info):
     """All vehicles spread over all cores."""
     for i in prange(state.shape[0]):
         _step_one(np.int64(i), a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs,
-                  reward, term, info)
+                  reward, term, trunc, info)
 
 
 @jit

@@ -38,5 +38,5 @@ INT_KEYS = ("phase", "episode_steps")
 # ---- env constants vector `ec` (float64): time step, dynamics, action map, perturbations
 (E_DT, E_SUBSTEPS, E_INTEG, E_DRAG, E_W_HOVER, E_W_MAX, E_NORMALIZED, E_N_PREV, E_PHASE_OBS,
  E_N_PHASES, E_ERR_DECAY, E_KT_NOMINAL, E_BATTERY_WH, E_ACT_NOISE, E_GUST_STD, E_GUST_PHI,
- E_OBS_POS, E_OBS_VEL, E_OBS_RATE, E_NOISE, E_DELAY) = range(21)
-E_DIM = 21
+ E_OBS_POS, E_OBS_VEL, E_OBS_RATE, E_NOISE, E_DELAY, E_MAX_STEPS, E_ALWAYS_SUMMARY) = range(23)
+E_DIM = 23  # E_MAX_STEPS: the vector env's time limit (0: none); E_ALWAYS_SUMMARY: 1 = every step

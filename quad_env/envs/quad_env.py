@@ -9,7 +9,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
 from .core import QuadCore
-from .layout import BOOL_KEYS, INFO_KEYS, INT_KEYS, STEP_KEYS, SUMMARY_KEYS, V_STEPS
+from .layout import BOOL_KEYS, INFO_KEYS, INT_KEYS, STEP_KEYS, SUMMARY_KEYS
 
 ENV_DOC = """
     ## Description
@@ -129,7 +129,7 @@ class QuadEnv(gym.Env):
         return obs, {"t": float(self.core.t[0])}
 
     def step(self, action):
-        obs, reward, terminated, info = self.core.step(action)
+        obs, reward, terminated, _, info = self.core.step(action)
         # The running episode summary rides along every step: the env cannot see the TimeLimit
         # around it, so whichever step ends the episode carries is_success and the metrics.
         out = dict(zip(INFO_KEYS, info[0].tolist(), strict=True))
@@ -161,6 +161,7 @@ class QuadVectorEnv(VectorEnv):
         self.kwargs = dict(kwargs)
         self.core = QuadCore(task, self.num_envs, **kwargs)
         self.max_episode_steps = max_episode_steps
+        self.core.set_time_limit(max_episode_steps, summary_every_step=False)
         lo, hi = self.core.action_bounds()
         self.single_action_space = gym.spaces.Box(np.float32(lo), np.float32(hi), (4,),
                                                   np.float32)
@@ -187,32 +188,30 @@ class QuadVectorEnv(VectorEnv):
 
     def step(self, actions):
         core = self.core
-        obs, reward, terminated, info = core.step(actions)
-        if self.max_episode_steps is not None:
-            truncated = (core.vb[:, V_STEPS] >= self.max_episode_steps) & ~terminated
-        else:
-            truncated = np.zeros(self.num_envs, dtype=bool)
+        obs, reward, terminated, truncated, info = core.step(actions)
         done = terminated | truncated
         infos = core.info_dict(info, STEP_KEYS)
         everyone = np.ones(self.num_envs, dtype=bool)
         for k in STEP_KEYS:
             infos["_" + k] = everyone
         if done.any():
-            for k, v in core.info_dict(info, SUMMARY_KEYS).items():
+            idx = np.flatnonzero(done)
+            for k, v in core.info_dict(info, SUMMARY_KEYS, rows=done).items():
                 infos[k] = v
                 infos["_" + k] = done
+            last_obs, last_state = obs[idx], core.state[idx]  # copies (fancy indexing)
             final = np.empty(self.num_envs, dtype=object)
             final_state = np.empty(self.num_envs, dtype=object)
-            for i in np.flatnonzero(done):
-                final[i] = obs[i].copy()
-                final_state[i] = core.state[i].copy()
+            for j, i in enumerate(idx):
+                final[i] = last_obs[j]
+                final_state[i] = last_state[j]
             infos["final_obs"] = final
             infos["_final_obs"] = done
             # the simulator state at the end (for logging and recording, not for agents)
             infos["final_state"] = final_state
             infos["_final_state"] = done
             core.reset(done)
-            obs[done] = core.observe_now(done)[done]
+            obs[idx] = core.observe_now(done)[idx]
         return obs, reward, terminated, truncated, infos
 
     def close_extras(self, **kwargs):
