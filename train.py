@@ -23,7 +23,7 @@ def parse(argv):
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--n-timesteps", type=int, help="total env steps (overrides the config)")
     p.add_argument("--conf", help="YAML config (default configs/<algo>.yaml)")
-    p.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE",
+    p.add_argument("--set", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
                    help="override config keys (dotted for nested, values as YAML)")
     p.add_argument("--run-dir", help="run folder (default runs/<algo>_<env>_s<seed>_<time>)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an earlier run")

@@ -30,6 +30,7 @@ BLOCK_KEYS = {
     "policy_kwargs": ((dict,), "net_arch, activation_fn (name), log_std_init, ..."),
     "eval": ((dict,), "evaluation during training, keys in EVAL_KEYS"),
     "checkpoint_freq": ((int, float), "environment steps between checkpoints"),
+    "pretrain": ((dict,), "behaviour-cloning warm start, keys in agents.pretrain.PRETRAIN_KEYS"),
 }
 EVAL_KEYS = {
     "freq": ((int, float), "environment steps between evaluations"),
@@ -125,6 +126,7 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
             raise ConfigError(f"{where}: unknown key 'eval.{key}'; expected one of "
                               f"{sorted(EVAL_KEYS)}")
         _check_type(value, EVAL_KEYS[key][0], f"eval.{key}", where)
+    _check_pretrain(block.get("pretrain"), where)
     norm = block.get("normalize", False)
     if isinstance(norm, dict):
         for key, value in norm.items():
@@ -141,6 +143,20 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
         raise ConfigError(f"{where}: policy_kwargs.activation_fn must be one of "
                           f"{list(ACTIVATIONS)}, got {act!r}")
     return block
+
+
+def _check_pretrain(spec: dict | None, where: str) -> None:
+    from .analytic import AGENTS
+    from .pretrain import PRETRAIN_KEYS
+
+    for key, value in (spec or {}).items():
+        if key not in PRETRAIN_KEYS:
+            raise ConfigError(f"{where}: unknown key 'pretrain.{key}'; expected one of "
+                              f"{sorted(PRETRAIN_KEYS)}")
+        _check_type(value, PRETRAIN_KEYS[key][0], f"pretrain.{key}", where)
+    if spec and spec.get("agent", "feedback") not in AGENTS:
+        raise ConfigError(f"{where}: pretrain.agent must be one of {sorted(AGENTS)}, got "
+                          f"{spec['agent']!r}")
 
 
 def parse_set(items: list[str]) -> dict:

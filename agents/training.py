@@ -4,7 +4,8 @@
 
     config.yaml        algo, env id, seed and the resolved config block
     meta.json          command lines, git commit, versions, seeds, steps, wall-clock, steps/s,
-                       status
+                       status; "pretrain": a warm start's statistics and its own wall-clock
+                       (not in wall_clock_s, which is the RL training's)
     model.zip          latest model (checkpoints, Ctrl-C, the end); vecnormalize.pkl beside it
     replay_buffer.pkl  SAC, with --save-replay-buffer
     best/              model and stats of the best evaluation (the shipped policy)
@@ -168,6 +169,13 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
         model = klass(block["policy"], env, seed=seed, device="cpu", verbose=0,
                       tensorboard_log=str(run_dir / "tb"),
                       policy_kwargs=build_policy_kwargs(block), **hyperparameters(algo, block))
+        if block.get("pretrain"):
+            from .pretrain import warm_start
+
+            meta["pretrain"] = warm_start(model, env, env_id, block["pretrain"], seed,
+                                          block.get("env_kwargs", {}),
+                                          block.get("max_episode_steps"))
+            _write_meta(run_dir, meta)
     total = block["n_timesteps"]
     remaining = total - model.num_timesteps
     ev = block.get("eval", {})

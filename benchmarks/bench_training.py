@@ -56,7 +56,8 @@ def main() -> None:
                 td = (f"{v.mean():.4f} / {np.percentile(v, 90):.4f} / {v.max():.4f} "
                       f"({v.size} touchdowns)") if v.size else "no touchdown"
         minutes, s_nom, s_per = TARGETS.get(algo, {}).get(env_name, (None, None, None))
-        wall = meta["wall_clock_s"] / 60
+        # RL wall-clock plus a warm start's (collection and regression; recorded apart)
+        wall = (meta["wall_clock_s"] + meta.get("pretrain", {}).get("wall_clock_s", 0.0)) / 60
         wall_target = f"<= {minutes} min" if minutes else "-"
         succ_target = f">= {s_nom:.0%} / {s_per:.0%}" if s_nom else "-"
         print(f"| {algo} | {env_name} | {meta['timesteps']:,} | {wall:.1f} min | {wall_target} "

@@ -38,8 +38,19 @@ quad_env/Circle-v0:
 
 quad_env/Maneuver-v0:
   <<: *base
-  n_timesteps: !!float 3e7
+  n_timesteps: !!float 2e7
+  learning_rate: !!float 3e-4   # fine-tuning the warm start: gentler than the base 5e-4
   max_episode_steps: 1750  # 35 s: an episode from t = 0 reaches the 32 s touchdown
-  env_kwargs: {profile: perturbed, random_start_time: true}
+  policy_kwargs:
+    net_arch: {pi: [64, 64], vf: [128, 128]}
+    activation_fn: tanh
+    log_std_init: -2.5    # around a warm-started mean, less noise than from scratch
+  # PPO from scratch: 0 % success in three runs of 25-30 M steps (takeoff and landing are rare
+  # events); so the policy first imitates the feedback baseline (agents/pretrain.py)
+  pretrain: {agent: feedback, timesteps: !!float 1e6, epochs: 20, action_noise: 0.03}
+  # from the ground at t = 0, as evaluated: the warm start knows these states (measured: with
+  # random start times and updating normalisation statistics PPO lost the warm start, RMSE
+  # 2 m after 2.5 M steps; with t = 0 starts and frozen statistics, 0.05 m)
+  env_kwargs: {profile: perturbed, random_start_time: false}
   eval: {freq: 2500000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 2000000

@@ -36,8 +36,9 @@ def train(*args, timeout=300, **kw):
 
 
 def tiny(algo, run_dir, steps=512, env_id="quad_env/Hover-v0"):
+    # two --set flags: repeated flags add up (the second must not replace the first)
     return train("--algo", algo, "--env", env_id, "--n-timesteps", str(steps), "--run-dir",
-                 str(run_dir), "--set", *TINY[algo])
+                 str(run_dir), "--set", *TINY[algo][:1], "--set", *TINY[algo][1:])
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
@@ -54,7 +55,8 @@ def test_tiny_run_writes_a_loadable_self_describing_folder_and_resumes(algo, tmp
     assert meta["status"] == "done" and meta["timesteps"] >= 512
     assert meta["git_commit"] and meta["wall_clock_s"] > 0 and meta["steps_per_s_last_part"] > 0
     assert conf["algo"] == algo and conf["env_id"] == "quad_env/Hover-v0" and conf["seed"] == 0
-    assert conf["config"]["n_envs"] == 4  # the --set override is in the resolved config
+    assert conf["config"]["n_envs"] == 4  # both --set overrides are in the resolved config
+    assert conf["config"]["max_episode_steps"] == 100
     agent = LearnedAgent.load(run, "quad_env/Hover-v0")
     assert agent.obs_norm is not None  # normalisation statistics travel with the model
     res = run_episodes(agent, "quad_env/Hover-v0", 1, max_episode_steps=50)
@@ -111,6 +113,31 @@ def test_bad_config_key_type_and_env_fail_with_their_names(tmp_path):
     assert r.returncode == 2 and "stormy" in r.stderr and "env_kwargs" in r.stderr
     with pytest.raises(cfg.ConfigError, match="eval.nope"):
         cfg.load("ppo", "quad_env/Hover-v0", None, {"eval": {"nope": 1}})
+
+
+def test_warm_start_imitates_the_feedback_baseline():
+    """Behaviour cloning of the feedback agent: the policy's mean action moves to the agent's
+    (MSE down 4x at least) and the statistics are fitted; a bad pretrain key names itself."""
+    from stable_baselines3 import PPO
+
+    from agents.pretrain import warm_start
+    from agents.training import make_env
+
+    block = cfg.load("ppo", "quad_env/Hover-v0", None, {"n_envs": 8})
+    env = make_env("quad_env/Hover-v0", block, 0)
+    model = PPO("MlpPolicy", env, n_steps=64, batch_size=128, seed=0, device="cpu")
+    stats = warm_start(model, env, "quad_env/Hover-v0",
+                       {"agent": "feedback", "timesteps": 8000, "epochs": 20, "batch_size": 256},
+                       0,
+                       {"profile": "perturbed"}, None, log=lambda *_: None)
+    assert stats["samples"] == 8000
+    assert stats["action_mse_after"] < 0.25 * stats["action_mse_before"]
+    assert stats["value_loss_after"] < stats["value_loss_before"]
+    assert np.all(np.isfinite(env.obs_rms.var)) and env.obs_rms.count == 8000
+    with pytest.raises(cfg.ConfigError, match="pretrain.epoch"):
+        cfg.load("ppo", "quad_env/Hover-v0", None, {"pretrain": {"epoch": 3}})
+    with pytest.raises(cfg.ConfigError, match="pretrain.agent.*oracle"):
+        cfg.load("ppo", "quad_env/Hover-v0", None, {"pretrain": {"agent": "oracle"}})
 
 
 def test_shipped_configs_load_for_every_env():

@@ -53,7 +53,7 @@ ENV_DOC = """
     heading = 0.2 exp(-|e_yaw| / 0.35 rad) + 0.1 (1 + cos e_yaw), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
     effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash;
     Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 32 s) to 60 s), q =
-    exp(-max(v_td - 0.01, 0) / 0.05) exp(-d_pad / 0.2), ramp = clip(1 - (32 s - t) / 2 s, 0, 1):
+    exp(-max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2), ramp = clip(1 - (32 s - t) / 2 s, 0, 1):
     landing softly is worth as much as flying on, and landing ahead of the reference's
     touchdown (32 s) pays less, nothing from 2 s early. Every non-terminal step is worth at
     least 0.1, so crashing early never pays.
@@ -64,8 +64,8 @@ ENV_DOC = """
     `start_spread` s > 0 (profile `perturbed`: 1) airborne starts are offset uniformly by
     +/-0.2 s m in position, +/-0.2 s m/s in velocity, +/-10 s deg roll and pitch, +/-15 s deg
     yaw, +/-0.3 s rad/s body rates. `random_start_time=True` starts at a uniformly drawn time
-    of the reference (Maneuver: its 32 s; Circle: the lead-in and one lap): the training
-    curriculum.
+    of the reference on the control grid (Maneuver: its 32 s; Circle: the lead-in and one lap):
+    the training curriculum. (The reference is tabulated per control step; times are k dt.)
 
     ## Episode End
     Terminated: crash (ground contact for Hover and Circle; Maneuver: touchdown faster than

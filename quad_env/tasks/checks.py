@@ -68,7 +68,10 @@ def landing_quality(c, pos, touch, r22):
     dist = math.hypot(pos[0] - c[C_PAD], pos[1] - c[C_PAD + 1])
     ok = (dist <= c[C_PAD_TOL] and touch <= c[C_TD_SPEED_MAX]
           and tilt_of(r22) <= c[C_TD_TILT_MAX])
-    quality = math.exp(-max(touch - c[C_TD_SPEED_MAX], 0.0) / 0.05) * math.exp(-dist / 0.2)
+    # full marks up to half the allowed speed (a margin against gusts), 1/e at 1.5 times it;
+    # measured: with exp(-max(v - 0.01, 0) / 0.05) a trained policy landed at 1 to 4 cm/s
+    v_ok = 0.5 * c[C_TD_SPEED_MAX]
+    quality = math.exp(-max(touch - v_ok, 0.0) / c[C_TD_SPEED_MAX]) * math.exp(-dist / 0.2)
     return ok, quality
 
 

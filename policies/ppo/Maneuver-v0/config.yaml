@@ -13,7 +13,7 @@ config:
   n_steps: 128
   batch_size: 2048
   n_epochs: 5
-  learning_rate: 0.0005
+  learning_rate: 0.0003
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
@@ -28,16 +28,21 @@ config:
       - 128
       - 128
     activation_fn: tanh
-    log_std_init: -2.0
+    log_std_init: -2.5
   env_kwargs:
     profile: perturbed
-    random_start_time: true
+    random_start_time: false
   eval:
     freq: 2500000
     n_episodes: 16
     profiles:
     - nominal
     - perturbed
-  n_timesteps: 25000000
-  max_episode_steps: 1500
+  n_timesteps: 20000000
+  max_episode_steps: 1750
+  pretrain:
+    agent: feedback
+    timesteps: 1000000.0
+    epochs: 20
+    action_noise: 0.03
   checkpoint_freq: 2000000

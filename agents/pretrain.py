@@ -1,0 +1,164 @@
+"""Behaviour-cloning warm start: a policy imitates an analytic agent before RL training.
+
+Used where PPO alone does not find the task (measured: the Maneuver, 0 % success after 25 M
+steps in three runs; the takeoff from a standstill on the ground and the landing are rare
+events for a learner starting from random rotor speeds). The analytic agent flies the training
+env's own vehicles (same profile, starts and time limit); the executed action gets Gaussian
+noise so that the data covers recoveries from small errors (DART, Laskey et al. 2017), while the
+label is the agent's own action. Then:
+
+1. the VecNormalize observation statistics are fitted to the collected observations, and then
+   frozen for the rest of the run (the imitated mapping holds only through these statistics;
+   measured on the Maneuver: with them updating and random start times PPO lost the warm
+   start, 2 m RMSE after 2.5 M steps; frozen and from t = 0, 0.05 m);
+2. the policy's mean action is regressed on them (MSE);
+3. for PPO, the value head is regressed on the discounted returns of the collected episodes
+   (only where the episode's remaining horizon is known, so that the value starts consistent
+   with the policy and the first updates do not undo step 2).
+
+The RL algorithm then trains from there as usual; the run folder records that it did this.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+PRETRAIN_KEYS = {
+    "agent": ((str,), "analytic agent imitated: feedforward or feedback"),
+    "timesteps": ((int, float), "environment steps collected"),
+    "epochs": ((int,), "passes over the data"),
+    "action_noise": ((int, float), "std of the Gaussian noise on the executed action"),
+    "learning_rate": ((int, float), "Adam learning rate of the regression"),
+    "batch_size": ((int,), "regression minibatch"),
+}
+DEFAULTS = {"agent": "feedback", "timesteps": 500_000, "epochs": 10, "action_noise": 0.03,
+            "learning_rate": 1e-3, "batch_size": 2048}
+
+
+def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: float,
+            seed: int, gamma: float, env_kwargs: dict, max_episode_steps: int | None):
+    """Fly `agent_name` on `n_envs` vehicles: (raw obs, agent actions, discounted returns, mask
+    of the samples whose return is known to within 1 %)."""
+    import gymnasium as gym
+
+    from .analytic import AGENTS
+
+    venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
+                        max_episode_steps=max_episode_steps, **env_kwargs)
+    agent = AGENTS[agent_name].for_env(venv)
+    agent.bind(venv)
+    rng = np.random.default_rng(seed)
+    steps = max(1, int(timesteps) // n_envs)
+    obs_all = np.empty((steps, n_envs, venv.single_observation_space.shape[0]), np.float32)
+    act_all = np.empty((steps, n_envs, 4), np.float32)
+    rew = np.empty((steps, n_envs))
+    ended = np.empty((steps, n_envs), dtype=bool)
+    terminal = np.empty((steps, n_envs), dtype=bool)
+    obs, _ = venv.reset(seed=seed)
+    state, starts = None, np.ones(n_envs, dtype=bool)
+    lo, hi = venv.single_action_space.low, venv.single_action_space.high
+    for t in range(steps):
+        action, state = agent.predict(obs, state=state, episode_start=starts, deterministic=True)
+        action = np.clip(action, lo, hi)
+        obs_all[t], act_all[t] = obs, action
+        executed = np.clip(action + noise * rng.standard_normal(action.shape), lo, hi)
+        obs, r, te, tr, _ = venv.step(executed.astype(np.float32))
+        rew[t], terminal[t], ended[t] = r, te, te | tr
+        starts = te | tr
+    venv.close()
+    # discounted returns, backwards; a segment cut by a time limit or by the end of collection
+    # has an unknown tail: its samples count only once gamma^k has made the tail negligible
+    ret = np.zeros((steps, n_envs))
+    horizon = np.zeros((steps, n_envs))  # steps to the segment's end
+    known = np.zeros((steps, n_envs), dtype=bool)
+    g, h, k = np.zeros(n_envs), np.zeros(n_envs), np.zeros(n_envs, dtype=bool)
+    for t in range(steps - 1, -1, -1):
+        cut = ended[t]
+        g = np.where(cut, 0.0, g)
+        h = np.where(cut, 0.0, h)
+        k = np.where(cut, terminal[t], k)  # a terminated segment's return is complete
+        g = rew[t] + gamma * g
+        h = h + 1
+        ret[t], horizon[t], known[t] = g, h, k
+    known |= gamma ** horizon < 0.01
+    def flat(a):
+        return a.reshape(steps * n_envs, *a.shape[2:])
+
+    return flat(obs_all), flat(act_all), flat(ret), flat(known)
+
+
+def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
+               max_episode_steps: int | None, log=print) -> dict:
+    """Behaviour-clone `spec["agent"]` into `model` (SB3 PPO or SAC) in place; returns stats."""
+    import torch
+    from stable_baselines3.common.vec_env import VecNormalize
+
+    opts = {**DEFAULTS, **spec}
+    t0 = time.time()
+    gamma = float(getattr(model, "gamma", 0.99))
+    # from the reference's start: the analytic agents count time from the episode start
+    kwargs = {**env_kwargs, "random_start_time": False}
+    obs, act, ret, known = collect(opts["agent"], env_id, env.num_envs, opts["timesteps"],
+                                   float(opts["action_noise"]), seed, gamma, kwargs,
+                                   max_episode_steps)
+    norm = env if isinstance(env, VecNormalize) else None
+    if norm is not None and norm.norm_obs:
+        norm.obs_rms.mean = obs.mean(axis=0).astype(np.float64)
+        norm.obs_rms.var = obs.var(axis=0).astype(np.float64)
+        norm.obs_rms.count = float(len(obs))
+        norm.training = False  # frozen from here on (module docstring)
+        x = norm.normalize_obs(obs)
+    else:
+        x = obs
+    policy = model.policy
+    policy.set_training_mode(True)
+    xt = torch.as_tensor(x, dtype=torch.float32)
+    yt = torch.as_tensor(act, dtype=torch.float32)
+    rt = torch.as_tensor(ret, dtype=torch.float32)
+    kt = torch.as_tensor(known)
+    has_value = hasattr(policy, "predict_values")
+    params = list(policy.parameters())
+    optim = torch.optim.Adam(params, lr=float(opts["learning_rate"]))
+    gen = torch.Generator().manual_seed(seed)
+    n, bs = len(xt), int(opts["batch_size"])
+    ret_scale = float(rt[kt].abs().mean().clamp(min=1.0)) if has_value else 1.0
+
+    def mean_action(batch):
+        if hasattr(policy, "actor"):  # SAC: the squashed mean of the actor
+            return policy.actor(batch, deterministic=True)
+        return policy.get_distribution(batch).distribution.mean
+
+    def losses(idx):
+        bx = xt[idx]
+        la = torch.mean((mean_action(bx) - yt[idx]) ** 2)
+        lv = torch.zeros(())
+        if has_value:
+            m = kt[idx]
+            if m.any():
+                v = policy.predict_values(bx[m]).squeeze(-1)
+                lv = torch.mean(((v - rt[idx][m]) / ret_scale) ** 2)
+        return la, lv
+
+    with torch.no_grad():
+        probe = torch.randperm(n, generator=gen)[:min(n, 20000)]
+        before = [float(v) for v in losses(probe)]
+    for _ in range(int(opts["epochs"])):
+        perm = torch.randperm(n, generator=gen)
+        for s in range(0, n, bs):
+            la, lv = losses(perm[s:s + bs])
+            optim.zero_grad()
+            (la + lv).backward()
+            torch.nn.utils.clip_grad_norm_(params, 1.0)
+            optim.step()
+    with torch.no_grad():
+        after = [float(v) for v in losses(probe)]
+    policy.set_training_mode(False)
+    stats = {"agent": opts["agent"], "samples": int(n), "action_mse_before": before[0],
+             "action_mse_after": after[0], "value_loss_before": before[1],
+             "value_loss_after": after[1], "wall_clock_s": round(time.time() - t0, 1)}
+    log(f"warm start from {opts['agent']}: {n} samples, action MSE {before[0]:.4f} -> "
+        f"{after[0]:.4f}, value loss {before[1]:.3f} -> {after[1]:.3f}, "
+        f"{stats['wall_clock_s']} s")
+    return stats
