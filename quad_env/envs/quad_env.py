@@ -94,9 +94,11 @@ ENV_DOC = """
     | random_start_time | False | start at a random time of the reference |
 
     ## Version History
-    - v0: initial release. (Before the first shipped Maneuver policy the landing bonus counted
-      from the touchdown time itself, which paid for landing early; it now counts from the
-      reference's touchdown at 32 s and fades out for earlier touchdowns.)
+    - v0: initial release. Changed before the first Maneuver policy that succeeds: the landing
+      bonus counted from the touchdown time itself, which paid for landing early (it now counts
+      from the reference's touchdown at 32 s and fades out for earlier touchdowns), and its
+      quality was exp(-max(v_td - 0.01, 0) / 0.05). Random start times lie on the control
+      grid; the effort term uses the clipped action.
 """
 
 
