@@ -2,7 +2,9 @@
 autoreset included) and the SB3 adapter.
 
 Usage: python benchmarks/bench_envs.py [--env quad_env/Hover-v0] [--steps 20000]
-Prints a Markdown table of what this machine measured.
+Prints a Markdown table of what this machine measured. Actions are the hover command plus
+uniform noise of +/-0.05, which crashes vehicles now and then (resets are part of the cost);
+the last row uses the hover command exactly (resets only at the 500-step time limit).
 """
 
 from __future__ import annotations
@@ -32,14 +34,14 @@ def bench_single(env_id, steps):
     return steps / (time.perf_counter() - t0)
 
 
-def bench_vector(env_id, n, total, sb3=False):
+def bench_vector(env_id, n, total, sb3=False, spread=0.05):
     if sb3:
         env = SB3VecEnv.make(env_id, n, max_episode_steps=500)
         env.reset()
     else:
         env = gym.make_vec(env_id, num_envs=n, max_episode_steps=500)
         env.reset(seed=0)
-    a = np.random.default_rng(0).uniform(-0.05, 0.05, (n, 4)).astype(np.float32)
+    a = np.random.default_rng(0).uniform(-spread, spread, (n, 4)).astype(np.float32)
     steps = max(20, total // n)
     env.step(a)
     t0 = time.perf_counter()
@@ -62,6 +64,9 @@ def main(argv=None):
         print(f"| native vector env | {n} | {bench_vector(args.env, n, args.steps * 10):,.0f} |")
     for n in (64, 1024):
         print(f"| SB3 adapter | {n} | {bench_vector(args.env, n, args.steps * 10, True):,.0f} |")
+    # the hover command exactly: no crashes, so resets only at the 500-step limit
+    print(f"| native vector env, hover actions | 4096 | "
+          f"{bench_vector(args.env, 4096, args.steps * 10, spread=0.0):,.0f} |")
 
 
 if __name__ == "__main__":
