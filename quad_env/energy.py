@@ -31,7 +31,7 @@ def power_per_rotor(thrust_n: float) -> float:
     t = max(thrust_n, 0.0)
     if t < _THRUST[0]:
         x = t / _THRUST[0]
-        return _POWER[0] * x * math.sqrt(x)  # x ** 1.5, a third of the time
+        return _POWER[0] * x * math.sqrt(x)  # x ** LOW_THRUST_EXPONENT in a third of the time
     if t > _THRUST[-1]:
         return _POWER[-1] + _SLOPE_ABOVE * (t - _THRUST[-1])
     return np.interp(t, _THRUST, _POWER)

@@ -14,11 +14,6 @@ from .reference import Circle, Reference, SetPoint, maneuver_reference
 DEG = np.pi / 180.0
 
 
-def wrap_angle(a: np.ndarray) -> np.ndarray:
-    """Angle wrapped to [-pi, pi)."""
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
-
-
 class Task:
     """Base task. Subclasses set the class attributes and `_pack` their check constants."""
 
