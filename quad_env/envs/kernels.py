@@ -247,19 +247,16 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
     err = math.sqrt(e_pos[0] ** 2 + e_pos[1] ** 2 + e_pos[2] ** 2)
     ev = math.sqrt(e_vel[0] ** 2 + e_vel[1] ** 2 + e_vel[2] ** 2)
     om2 = s[10] ** 2 + s[11] ** 2 + s[12] ** 2
-    rr = info[i, I_R0:I_R0 + 7]
+    r0 = r1 = r2 = r3 = r4 = r5 = 0.0  # scalars, written into the info row once (no views)
     if finite:
         broad = math.exp(-err / SCALE_POS)
-        rr[0] = W_POS * 0.5 * (broad + _pow_int(broad, POS_FINE_POWER))  # the fine term
-        rr[1] = W_VEL * math.exp(-ev / SCALE_VEL)
-        rr[2] = W_HEAD * (0.5 * math.exp(-abs(yaw_err) / SCALE_YAW)
-                          + 0.25 * (1.0 + yaw_e[0]))
-        rr[3] = W_ALIVE
-        rr[4] = -min(W_RATE * om2, RATE_CAP)
-        rr[5] = -min(W_EFFORT * eff, EFFORT_CAP)
-    else:
-        rr[:6] = 0.0
-    rr[6] = -CRASH_PENALTY if crashed else 0.0
+        r0 = W_POS * 0.5 * (broad + _pow_int(broad, POS_FINE_POWER))  # with the fine term
+        r1 = W_VEL * math.exp(-ev / SCALE_VEL)
+        r2 = W_HEAD * (0.5 * math.exp(-abs(yaw_err) / SCALE_YAW) + 0.25 * (1.0 + yaw_e[0]))
+        r3 = W_ALIVE
+        r4 = -min(W_RATE * om2, RATE_CAP)
+        r5 = -min(W_EFFORT * eff, EFFORT_CAP)
+    r6 = -CRASH_PENALTY if crashed else 0.0
     acc = vb[i, V_ACC:]
     if tc[C.C_ON_GROUND] > 0:
         ok, quality = C.landing_quality(tc, s, touch, rot[8])
@@ -270,12 +267,12 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
             # landed 5 s early and tracked nothing on the way.)
             t_ref = tc[C.C_T_REF_LAND]
             ramp = min(max(1.0 - (t_ref - t) / LANDING_RAMP_S, 0.0), 1.0)
-            rr[6] += ramp * quality * R_MAX * max(tc[C.C_DURATION] - max(t, t_ref), 0.0) / dt
+            r6 += ramp * quality * R_MAX * max(tc[C.C_DURATION] - max(t, t_ref), 0.0) / dt
             if ok:
                 acc[C.A_TD_OK] = 1.0
         if landed or crash_td:
             vb[i, V_TOUCHDOWN] = touch
-    rew = rr[0] + rr[1] + rr[2] + rr[3] + rr[4] + rr[5] + rr[6]
+    rew = r0 + r1 + r2 + r3 + r4 + r5 + r6
     # ---- task checks and metrics
     C.check_step(tc, acc, t, dt, s[0:3], s[3:6], yaw_err, heading, e_pos, phase)
     vb[i, V_SQ_ERR] += err * err
@@ -293,17 +290,18 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
     term[i] = crashed or landed
     steps_max = ec[E_MAX_STEPS]
     trunc[i] = steps_max > 0 and vb[i, V_STEPS] >= steps_max and not term[i]
-    row = info[i]
-    row[I_T] = t
-    row[I_POS_ERR] = err
-    row[I_YAW_ERR] = yaw_err
-    row[I_PHASE] = phase
-    row[I_TD] = 1.0 if td else 0.0
-    row[I_TD_SPEED] = touch if td else 0.0
-    row[I_CRASHED] = 1.0 if crashed else 0.0
-    row[I_LANDED] = 1.0 if landed else 0.0
+    info[i, I_T] = t
+    info[i, I_POS_ERR] = err
+    info[i, I_YAW_ERR] = yaw_err
+    info[i, I_PHASE] = phase
+    info[i, I_TD] = 1.0 if td else 0.0
+    info[i, I_TD_SPEED] = touch if td else 0.0
+    info[i, I_CRASHED] = 1.0 if crashed else 0.0
+    info[i, I_LANDED] = 1.0 if landed else 0.0
+    info[i, I_R0], info[i, I_R0 + 1], info[i, I_R0 + 2], info[i, I_R0 + 3] = r0, r1, r2, r3
+    info[i, I_R0 + 4], info[i, I_R0 + 5], info[i, I_R0 + 6] = r4, r5, r6
     if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:  # else the columns are left unset
-        _summary(i, vb, tc, ec, crashed, row)
+        _summary(i, vb, tc, ec, crashed, info[i])
     _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, vb, ref, ends, ec,
                  obs_lo, obs, True)
 
