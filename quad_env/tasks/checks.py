@@ -26,7 +26,8 @@ A_FRESH = (1.0, 0.0, 0.0, 0.0)  # values at an episode start
 C_KIND = 0
 C_VOL_LO = 1  # 1, 2, 3
 C_VOL_HI = 4  # 4, 5, 6
-C_MAX_TILT, C_HARD_LANDING, C_AIRBORNE_H, C_ON_GROUND, C_DURATION = 7, 8, 9, 10, 11
+# cos of the max tilt: compared with R[2, 2], so no acos per step
+C_COS_MAX_TILT, C_HARD_LANDING, C_AIRBORNE_H, C_ON_GROUND, C_DURATION = 7, 8, 9, 10, 11
 # Hover
 C_SETTLE, C_POS_TOL, C_YAW_TOL = 12, 13, 14
 # Circle
@@ -37,8 +38,7 @@ C_LINE_TOL, C_STOP_TOL, C_STOP_SPEED, C_TURN_YAW_TOL = 12, 13, 14, 15
 C_PAD = 16  # 16, 17, 18
 C_PAD_TOL, C_TD_SPEED_MAX, C_TD_TILT_MAX, C_CRASH_TILT = 19, 20, 21, 22
 C_PH_LINE1, C_PH_LINE2, C_T_STOP1_END, C_T_STOP2_END, C_T_HOLD2_END, C_T_REF_LAND = range(23, 29)
-C_COS_MAX_TILT = 29  # derived: cos(max tilt), compared with R[2, 2]
-C_DIM = 30
+C_DIM = 29
 
 # inlined into the env step (a call that passes arrays costs reference counting)
 jit = njit(cache=True, error_model="numpy", inline="always")

@@ -52,7 +52,6 @@ class Task:
         c[C.C_KIND] = self.kind
         c[C.C_VOL_LO:C.C_VOL_LO + 3] = self.volume_lo
         c[C.C_VOL_HI:C.C_VOL_HI + 3] = self.volume_hi
-        c[C.C_MAX_TILT] = self.max_tilt
         c[C.C_COS_MAX_TILT] = np.cos(self.max_tilt)
         c[C.C_HARD_LANDING] = self.hard_landing_speed
         c[C.C_AIRBORNE_H] = self.airborne_height
