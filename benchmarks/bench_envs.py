@@ -2,9 +2,16 @@
 autoreset included) and the SB3 adapter.
 
 Usage: python benchmarks/bench_envs.py [--env quad_env/Hover-v0] [--steps 20000]
-Prints a Markdown table of what this machine measured. Actions are the hover command plus
-uniform noise of +/-0.05, which crashes vehicles now and then (resets are part of the cost);
-the last row uses the hover command exactly (resets only at the 500-step time limit).
+Prints a Markdown table of what this machine measured. Actions (Hover, from its start):
+- jitter: the hover command plus fresh uniform noise of +/-0.05 every step (cycled from 64
+  pre-drawn arrays): diverse states like a flying policy's; resets mostly at the 500-step limit;
+- offset: hover plus a constant +/-0.05 per vehicle and rotor: vehicles drift off and crash,
+  about 3 % of them end their episode and reset every step (a worst case for resets);
+- hover: the hover command exactly (nothing varies: libm's exp and atan2 take their fast paths
+  on the exact zeros, so this is an upper bound).
+Each vector row is the median of 3 runs of at least 200 steps (this machine's timings vary by
++/- 20 % from run to run); the column "ends/step" is the fraction of vehicles whose episode
+ended per step.
 """
 
 from __future__ import annotations
@@ -21,33 +28,55 @@ import quad_env  # noqa: F401
 from quad_env.envs import SB3VecEnv
 
 
-def bench_single(env_id, steps):
+def action_bank(n: int, mode: str) -> np.ndarray:
+    """(64, n, 4) actions to cycle through (see the module docstring)."""
+    rng = np.random.default_rng(0)
+    if mode == "jitter":
+        return rng.uniform(-0.05, 0.05, (64, n, 4)).astype(np.float32)
+    if mode == "offset":
+        return np.repeat(rng.uniform(-0.05, 0.05, (1, n, 4)), 64, axis=0).astype(np.float32)
+    if mode == "hover":
+        return np.zeros((64, n, 4), np.float32)
+    raise ValueError(f"unknown action mode {mode!r}; expected jitter, offset or hover")
+
+
+def bench_single(env_id, steps, mode="jitter"):
     env = gym.make(env_id)
     env.reset(seed=0)
-    a = np.zeros(4, np.float32)
-    env.step(a)  # compile (or load the compiled code) outside the timing
+    bank = action_bank(1, mode)[:, 0]
+    env.step(bank[0])  # compile (or load the compiled code) outside the timing
     t0 = time.perf_counter()
-    for _ in range(steps):
-        _, _, te, tr, _ = env.step(a)
+    for k in range(steps):
+        _, _, te, tr, _ = env.step(bank[k % 64])
         if te or tr:
             env.reset()
     return steps / (time.perf_counter() - t0)
 
 
-def bench_vector(env_id, n, total, sb3=False, spread=0.05):
+def bench_vector(env_id, n, total, sb3=False, mode="jitter"):
+    """(env-steps/s, fraction of vehicles whose episode ended per step)."""
     if sb3:
         env = SB3VecEnv.make(env_id, n, max_episode_steps=500)
         env.reset()
     else:
         env = gym.make_vec(env_id, num_envs=n, max_episode_steps=500)
         env.reset(seed=0)
-    a = np.random.default_rng(0).uniform(-spread, spread, (n, 4)).astype(np.float32)
-    steps = max(20, total // n)
-    env.step(a)
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        env.step(a)
-    return steps * n / (time.perf_counter() - t0)
+    bank = action_bank(n, mode)
+    steps = max(200, total // n)
+    env.step(bank[0])
+    rates, ends = [], 0
+    for _ in range(3):
+        t0 = time.perf_counter()
+        for k in range(steps):
+            if sb3:
+                env.step_async(bank[k % 64])
+                _, _, done, _ = env.step_wait()
+            else:
+                _, _, te, tr, _ = env.step(bank[k % 64])
+                done = te | tr
+            ends += int(done.sum())
+        rates.append(steps * n / (time.perf_counter() - t0))
+    return float(np.median(rates)), ends / (3 * steps * n)
 
 
 def main(argv=None):
@@ -56,17 +85,17 @@ def main(argv=None):
     ap.add_argument("--steps", type=int, default=20_000, help="env-steps per measurement")
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096])
     args = ap.parse_args(argv)
-    print(f"# {args.env}, {platform.machine()}, {os.cpu_count()} cores")
-    print("| interface | N | env-steps/s |")
-    print("|---|---:|---:|")
-    print(f"| gymnasium.make | 1 | {bench_single(args.env, args.steps):,.0f} |")
-    for n in args.sizes:
-        print(f"| native vector env | {n} | {bench_vector(args.env, n, args.steps * 10):,.0f} |")
-    for n in (64, 1024):
-        print(f"| SB3 adapter | {n} | {bench_vector(args.env, n, args.steps * 10, True):,.0f} |")
-    # the hover command exactly: no crashes, so resets only at the 500-step limit
-    print(f"| native vector env, hover actions | 4096 | "
-          f"{bench_vector(args.env, 4096, args.steps * 10, spread=0.0):,.0f} |")
+    print(f"# {args.env}, {platform.machine()}, {os.cpu_count()} cores; "
+          f"`python benchmarks/bench_envs.py --steps {args.steps}`")
+    print("| interface | N | actions | ends/step | env-steps/s |")
+    print("|---|---:|---|---:|---:|")
+    print(f"| gymnasium.make | 1 | jitter | - | {bench_single(args.env, args.steps):,.0f} |")
+    rows = [("native vector env", n, False, "jitter") for n in args.sizes]
+    rows += [("SB3 adapter", n, True, "jitter") for n in (64, 1024)]
+    rows += [("native vector env", 4096, False, m) for m in ("offset", "hover")]
+    for name, n, sb3, mode in rows:
+        rate, ends = bench_vector(args.env, n, args.steps * 10, sb3, mode)
+        print(f"| {name} | {n} | {mode} | {ends:.2%} | {rate:,.0f} |")
 
 
 if __name__ == "__main__":

@@ -34,7 +34,13 @@ def power_per_rotor(thrust_n: float) -> float:
         return _POWER[0] * x * math.sqrt(x)  # x ** LOW_THRUST_EXPONENT in a third of the time
     if t > _THRUST[-1]:
         return _POWER[-1] + _SLOPE_ABOVE * (t - _THRUST[-1])
-    return np.interp(t, _THRUST, _POWER)
+    # linear between rows, as np.interp (which allocates arrays for a scalar in numba:
+    # measured 60 ns of the env step's 430 per vehicle)
+    j = 0
+    while j < _THRUST.size - 2 and t >= _THRUST[j + 1]:
+        j += 1
+    slope = (_POWER[j + 1] - _POWER[j]) / (_THRUST[j + 1] - _THRUST[j])
+    return _POWER[j] + slope * (t - _THRUST[j])
 
 
 @njit(cache=True)

@@ -248,6 +248,41 @@ def test_perturbed_profile_pushes_the_hover_command_off_the_set_point():
     assert np.linalg.norm(core.wind[0]) > 0 and core.packed_all[0, 0] != core.packed[0, 0]
 
 
+def test_perturbed_resets_fill_the_stated_ranges_and_no_more():
+    """The compiled reset: start offsets, parameter mismatch and wind uniform in the profile's
+    stated ranges (each filled to near its bounds), derived inverse columns consistent."""
+    n = 4000
+    venv = gym.make_vec("quad_env/Hover-v0", num_envs=n, vectorization_mode="vector_entry_point",
+                        profile="perturbed")
+    venv.reset(seed=1)
+    core = venv.unwrapped.core
+    task, prof, s = core.task, core.profile, core.state
+    off = s[:, 0:3] - np.array([0.0, 0.0, 1.0])
+    assert np.all(np.abs(off) <= task.start_pos_spread)
+    assert np.all(np.abs(off).max(axis=0) > 0.98 * task.start_pos_spread)
+    assert np.all(np.abs(s[:, 3:6]) <= task.start_vel_spread)
+    assert np.allclose(np.linalg.norm(s[:, 6:10], axis=1), 1.0)
+    assert np.all(np.abs(s[:, 10:13]) <= task.start_rate_spread)
+    assert np.allclose(s[:, 13:17], core.w_hover)
+    for col, rel in ((0, prof.mass), (1, prof.inertia), (2, prof.inertia), (3, prof.inertia),
+                     (5, prof.k_thrust), (6, prof.k_moment), (8, prof.motor_tau)):
+        ratio = core.packed_all[:, col] / core.packed[0, col]
+        assert ratio.min() >= 1 - rel - 1e-12 and ratio.max() <= 1 + rel + 1e-12
+        assert ratio.min() < 1 - 0.98 * rel and ratio.max() > 1 + 0.98 * rel
+    assert np.corrcoef(core.packed_all[:, 1], core.packed_all[:, 2])[0, 1] < 0.1  # own draws
+    derived = quad_env.dynamics.pack_params(core.packed_all)
+    assert np.array_equal(derived, core.packed_all)
+    wind = np.linalg.norm(core.wind, axis=1)
+    assert wind.max() <= prof.wind_mean_n and wind.max() > 0.98 * prof.wind_mean_n
+    assert np.all(core.wind[:, 2] == 0.0)
+    # the Maneuver starts on the ground with the rotors stopped, whatever the spread
+    venv = gym.make_vec("quad_env/Maneuver-v0", num_envs=64,
+                        vectorization_mode="vector_entry_point", profile="perturbed")
+    venv.reset(seed=2)
+    s = venv.unwrapped.core.state
+    assert np.all(s[:, 0:6] == 0.0) and np.all(s[:, 10:17] == 0.0)
+
+
 def test_random_start_time_covers_the_whole_circle_lap():
     venv = gym.make_vec("quad_env/Circle-v0", num_envs=256, vectorization_mode="vector_entry_point",
                         random_start_time=True)
@@ -303,3 +338,26 @@ def test_landing_ahead_of_the_reference_does_not_pay():
     assert on_time["reward_terminal"] == pytest.approx(full, rel=1e-6)
     assert late["reward_terminal"] == pytest.approx(0.5 * R_MAX * (60.0 - t_ref) * 50, rel=1e-6)
     assert early["reward_terminal"] == 0.0
+
+
+def test_one_rk4_step_per_control_step_is_converged():
+    """The default substeps = 1: the feedback baseline flies the same first 20 s of the Circle
+    (spin-up from rest, then turning all the time) to within 1e-6 m with 8 substeps."""
+    from agents.analytic import GeometricAgent
+
+    trajectories = []
+    for substeps in (1, 8):
+        venv = gym.make_vec("quad_env/Circle-v0", num_envs=4,
+                            vectorization_mode="vector_entry_point", substeps=substeps)
+        agent = GeometricAgent.for_env(venv)
+        obs, _ = venv.reset(seed=5)
+        state, start, pos = None, np.ones(4, dtype=bool), []
+        for _ in range(1000):  # 20 s
+            action, state = agent.predict(obs, state=state, episode_start=start)
+            obs, _, term, trunc, _ = venv.step(action)
+            assert not (term | trunc).any()
+            start = np.zeros(4, dtype=bool)
+            pos.append(venv.unwrapped.core.state[:, 0:3].copy())
+        trajectories.append(np.array(pos))
+    diff = np.abs(trajectories[0] - trajectories[1]).max()
+    assert 0 < diff < 1e-6

@@ -12,19 +12,18 @@ from __future__ import annotations
 import numpy as np
 
 from .. import dynamics, vehicles
-from ..dynamics.layout import (OMEGA, P_IXX, P_KM, P_KT, P_MASS, P_TAU, POS, QUAT, ROTOR,
-                               VEL)
-from ..rotations import euler_zyx_to_quat
 from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
 from . import kernels
-from .layout import (BOOL_KEYS, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DIM,
-                     E_DRAG, E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL,
-                     E_MAX_STEPS, E_N_PHASES, E_N_PREV, E_NOISE, E_NORMALIZED, E_OBS_POS,
-                     E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, INFO_DIM,
-                     INFO_KEYS, INT_KEYS, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, REF_DIM,
-                     REWARD_KEYS, SUMMARY_KEYS, V_ACC, V_AIRBORNE, V_ERR_AVG, V_K, V_STEPS,
-                     V_TOUCHDOWN, V_WIND, VB_DIM)
+from .layout import (BOOL_KEYS, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DIM, E_DRAG,
+                     E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
+                     E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
+                     E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, INFO_DIM, INFO_KEYS, INT_KEYS, I_,
+                     RC_AIRBORNE_H, RC_ATT_SPREAD, RC_DIM, RC_INERTIA, RC_KM, RC_KT, RC_MASS,
+                     RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_TAU,
+                     RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD, REF_DIM, REWARD_KEYS, R_COS,
+                     R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, SUMMARY_KEYS, VB_DIM, V_ACC, V_AIRBORNE,
+                     V_ERR_AVG, V_K, V_STEPS, V_TOUCHDOWN, V_WIND)
 from .profiles import Profile, resolve
 
 R_MAX = kernels.R_MAX  # best possible step reward
@@ -54,7 +53,7 @@ class QuadCore:
     """
 
     def __init__(self, task: str | Task, n: int, *, vehicle="ae352", profile="nominal",
-                 profile_overrides=None, control_hz: float = 50.0, substeps: int = 2,
+                 profile_overrides=None, control_hz: float = 50.0, substeps: int = 1,
                  integrator: str = "rk4", action_type: str = "normalized",
                  random_start_time: bool = False, start_spread: float | None = None):
         if isinstance(task, str):
@@ -99,6 +98,19 @@ class QuadCore:
         ec[E_ALWAYS_SUMMARY] = 1.0
         self.ec = ec
         self.tc = task.constants()
+        rc = np.zeros(RC_DIM)  # start distribution (draws: reset) and parameter mismatch
+        sp = self.start_spread
+        rc[RC_POS_SPREAD] = sp * task.start_pos_spread
+        rc[RC_VEL_SPREAD] = sp * task.start_vel_spread
+        rc[RC_ATT_SPREAD] = sp * task.start_att_spread
+        rc[RC_RATE_SPREAD] = sp * task.start_rate_spread
+        rc[RC_YAW_SPREAD], rc[RC_ON_GROUND] = sp * task.start_yaw_spread, task.start_on_ground
+        rc[RC_W_HOVER], rc[RC_AIRBORNE_H] = self.w_hover, task.airborne_height
+        rc[RC_RANDOMIZE], rc[RC_MASS] = prof.randomizes_params, prof.mass
+        rc[RC_INERTIA] = prof.inertia
+        rc[RC_KT], rc[RC_KM], rc[RC_TAU] = prof.k_thrust, prof.k_moment, prof.motor_tau
+        rc[RC_WIND] = prof.wind_mean_n
+        self.rc = rc
         self.state = np.zeros((n, dynamics.STATE_DIM))
         self.vb = np.zeros((n, VB_DIM))
         self.rngs: list[np.random.Generator] = [np.random.default_rng(i) for i in range(n)]
@@ -108,6 +120,9 @@ class QuadCore:
         self.draws = np.zeros((n, RESET_BLOCK, RESET_DRAWS))
         self.draws_idx = np.full(n, RESET_BLOCK)
         self._no_noise = np.zeros((n, NOISE_DIM))
+        # Reused by every step (`info_dict` copies out of it): a fresh (N, INFO_DIM) array per
+        # step is megabytes at N = 4096 and may come from new pages that the OS zeroes first.
+        self._info = np.zeros((n, INFO_DIM))
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
         self._step = kernels.step_parallel if n >= dynamics.PARALLEL_MIN_VEHICLES else kernels.step
@@ -237,50 +252,17 @@ class QuadCore:
         idx = np.flatnonzero(mask)
         if idx.size == 0:
             return
-        prof, task, m = self.profile, self.task, idx.size
         for i in idx[self.draws_idx[idx] >= RESET_BLOCK]:  # each from its own Generator
             self.draws[i] = self.rngs[i].random((RESET_BLOCK, RESET_DRAWS))
             self.draws_idx[i] = 0
         x = self.draws[idx, self.draws_idx[idx]]
         self.draws_idx[idx] += 1
-        span = task.reference.start_span if self.random_start_time else 0.0
+        span = self.task.reference.start_span if self.random_start_time else 0.0
         k0 = np.floor(x[:, 0] * span / self.dt).astype(np.int64)  # on the control grid
         self._ensure_table(int(k0.max()) + 1)
-        ref = self.ref[0, k0]
-        u = (2.0 * x[:, 1:13] - 1.0) * self.start_spread
-        yaw = ref[:, R_YAW] + u[:, 5] * task.start_yaw_spread
-        on_ground = task.start_on_ground & (ref[:, R_POS + 2] <= 1e-9)
-        air = ~on_ground[:, None]
-        s = np.zeros((m, dynamics.STATE_DIM))
-        s[:, POS] = ref[:, R_POS:R_POS + 3] + air * u[:, :3] * task.start_pos_spread
-        s[:, VEL] = air * (ref[:, R_VEL:R_VEL + 3] + u[:, 6:9] * task.start_vel_spread)
-        tilt = air[:, 0] * task.start_att_spread
-        s[:, QUAT] = euler_zyx_to_quat(u[:, 3] * tilt, u[:, 4] * tilt, yaw)
-        s[:, OMEGA] = air * u[:, 9:12] * task.start_rate_spread
-        s[:, ROTOR] = air * self.w_hover
-        s[:, 2] = np.maximum(s[:, 2], 0.0)
-        self.state[idx] = s
-        if prof.randomizes_params:
-            f = 2.0 * x[:, 13:20] - 1.0
-            rows = np.repeat(self.packed, m, axis=0)
-            rows[:, P_MASS] *= 1 + prof.mass * f[:, 0]
-            rows[:, P_IXX:P_IXX + 3] *= 1 + prof.inertia * f[:, 1:4]
-            rows[:, P_KT] *= 1 + prof.k_thrust * f[:, 4]
-            rows[:, P_KM] *= 1 + prof.k_moment * f[:, 5]
-            rows[:, P_TAU] *= 1 + prof.motor_tau * f[:, 6]
-            self.packed_all[idx] = dynamics.pack_params(rows)
-        vb = self.vb
-        vb[idx] = 0.0
-        if prof.wind_mean_n > 0:
-            mag, ang = x[:, 20] * prof.wind_mean_n, x[:, 21] * 2 * np.pi
-            vb[idx, V_WIND] = mag * np.cos(ang)
-            vb[idx, V_WIND + 1] = mag * np.sin(ang)
-        vb[idx, V_TOUCHDOWN] = np.nan
-        vb[idx, V_ACC:] = checks.A_FRESH
-        vb[idx, V_K] = k0
-        vb[idx, V_AIRBORNE] = s[:, 2] > task.airborne_height
+        kernels.reset(idx, k0, x, self.ref[0], self.rc, self.packed, self.packed_all, self.state,
+                      self.vb, self.delay)
         self._k_hi = max(self._k_hi, int(k0.max()))
-        self.delay[:, idx] = s[:, ROTOR]
 
     # ---- per-step noise ----------------------------------------------------------------------
     def _noise(self, mask: np.ndarray | None = None) -> np.ndarray:
@@ -308,15 +290,18 @@ class QuadCore:
 
     def step(self, action: np.ndarray):
         """Advance all vehicles: obs (N, D) float32, reward (N,), terminated (N,), truncated
-        (N,) and the info array (N, INFO_DIM) with columns INFO_KEYS (`info_dict` turns it into a
-        dict; the summary columns only where set, see `set_time_limit`)."""
+        (N,) and the info array (INFO_DIM, N), rows in INFO_KEYS order (`info_dict` turns it
+        into a dict; the summary rows only where set, see `set_time_limit`). Key-major, so that
+        each key is one contiguous array (vehicle-major, reading 16 keys cost 100 us at
+        N = 4096). The info array is
+        reused by the next step."""
         a = self.check_action(action)
         noise = self._noise() if self.profile.per_step_noise else self._no_noise
         self._k_hi += 1
         self._ensure_table(self._k_hi)
         n = self.n
         obs = np.empty((n, self.obs_dim), np.float32)
-        reward, info = np.empty(n), np.empty((n, INFO_DIM))
+        reward, info = np.empty(n), np.empty((INFO_DIM, n))  # a column per vehicle
         term, trunc = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
         params = self.packed_all if self.profile.randomizes_params else self.packed
         self._step(a, self.state, params, self.vb, noise, self.delay, self.ref, self._ends,
@@ -325,22 +310,24 @@ class QuadCore:
 
     @staticmethod
     def info_dict(info: np.ndarray, keys=INFO_KEYS, rows=None) -> dict[str, np.ndarray]:
-        """Info array -> {key: (N,) column}, bool and int keys converted; with a mask `rows`,
-        the other rows are zero (summary columns are set only where an episode ended)."""
+        """Info array (INFO_DIM, N) -> {key: (N,) array}, bool and int keys converted; with a
+        mask `rows` of vehicles, the others are zero (summaries are set only where an episode
+        ended)."""
         out = {}
         for k in keys:
-            col = info[:, INFO_KEYS.index(k)]
+            col = info[I_[k]]
             if rows is not None:
                 col = np.where(rows, col, 0.0)
             out[k] = col > 0.5 if k in BOOL_KEYS else (col.astype(np.int64) if k in INT_KEYS
                                                         else col)
         return out
 
-    def observe_now(self, mask: np.ndarray) -> np.ndarray:
+    def observe_now(self, mask: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
         """Observation of the current state without stepping (after a reset of `mask`; only
-        those rows are meaningful and only those vehicles draw noise)."""
+        those rows are meaningful and only those vehicles draw noise). With `out` (N, D)
+        float32, the rows of `mask` are written there and the other rows are left alone."""
         noise = self._noise(mask) if self.profile.per_step_noise else self._no_noise
-        obs = np.zeros((self.n, self.obs_dim), np.float32)
+        obs = np.zeros((self.n, self.obs_dim), np.float32) if out is None else out
         kernels.observe(np.asarray(mask, dtype=np.bool_), self.state, self.vb, noise, self.ref,
                         self._ends, self.ec, self._obs_lo, obs)
         return obs

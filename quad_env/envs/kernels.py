@@ -19,17 +19,20 @@ import numpy as np
 from numba import njit, prange
 
 from ..dynamics import kernels as dyn
-from ..dynamics.layout import P_WMAX
+from ..dynamics.layout import (P_INV_I, P_INV_MASS, P_IXX, P_KM, P_KT, P_MASS, P_TAU,
+                               P_WMAX)
 from ..energy import power_per_rotor
-from ..rotations import rotmat_rows
+from ..rotations import euler_zyx_to_quat_scalar, rotmat_rows
 from ..tasks import checks as C
 from .layout import (E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRAG, E_DT,
                      E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
-                     E_N_PHASES, E_N_PREV, E_NOISE, E_NORMALIZED, E_OBS_POS, E_OBS_RATE,
-                     E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, I_, R_COS, R_PHASE,
-                     R_POS, R_SIN, R_VEL, V_ACC, V_AIRBORNE, V_ENERGY, V_ERR_AVG, V_GUST, V_K,
-                     V_LANDED, V_MAX_ERR, V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS, V_TOUCHDOWN,
-                     V_WIND)
+                     E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
+                     E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, I_, RC_AIRBORNE_H, RC_ATT_SPREAD,
+                     RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE,
+                     RC_RATE_SPREAD, RC_TAU, RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD,
+                     R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, V_ACC, V_AIRBORNE, V_ENERGY,
+                     V_ERR_AVG, V_GUST, V_K, V_LANDED, V_MAX_ERR, V_MAX_HEAD, V_RETURN, V_SQ_ERR,
+                     V_STEPS, V_TOUCHDOWN, V_WIND)
 
 # Reward weights (per step): every term is bounded so that a step of flight is always worth
 # more than zero and crashing early never pays (docs in the env docstring).
@@ -87,50 +90,49 @@ def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, 
         vb[i, V_ERR_AVG] = d * vb[i, V_ERR_AVG] + (1.0 - d) * ex
         vb[i, V_ERR_AVG + 1] = d * vb[i, V_ERR_AVG + 1] + (1.0 - d) * ey
         vb[i, V_ERR_AVG + 2] = d * vb[i, V_ERR_AVG + 2] + (1.0 - d) * ez
-    o = obs[i]
     vals = (ex, ey, ez, vx, vy, vz, e_vel[0] + vn0, e_vel[1] + vn1, e_vel[2] + vn2,
             rot[0], rot[1], rot[2], rot[3], rot[4], rot[5], rot[6], rot[7], rot[8],
             s[10] + rn0, s[11] + rn1, s[12] + rn2)
     j = 0
     for v in vals:
-        o[j] = v
+        obs[i, j] = v
         j += 1
     w_max = ec[E_W_MAX]
     for r in range(4):
-        o[j] = w[r] / w_max * 2.0 - 1.0
+        obs[i, j] = w[r] / w_max * 2.0 - 1.0
         j += 1
-    o[j] = yaw_err[1]  # sin, cos of the yaw error
-    o[j + 1] = yaw_err[0]
-    o[j + 2] = vb[i, V_ERR_AVG]
-    o[j + 3] = vb[i, V_ERR_AVG + 1]
-    o[j + 4] = vb[i, V_ERR_AVG + 2]
+    obs[i, j] = yaw_err[1]  # sin, cos of the yaw error
+    obs[i, j + 1] = yaw_err[0]
+    obs[i, j + 2] = vb[i, V_ERR_AVG]
+    obs[i, j + 3] = vb[i, V_ERR_AVG + 1]
+    obs[i, j + 4] = vb[i, V_ERR_AVG + 2]
     j += 5
     for h in range(1, int(ec[E_N_PREV]) + 1):
         f = ref[h, k]
-        o[j] = f[R_POS] - px
-        o[j + 1] = f[R_POS + 1] - py
-        o[j + 2] = f[R_POS + 2] - pz
-        o[j + 3] = f[R_VEL] - vx
-        o[j + 4] = f[R_VEL + 1] - vy
-        o[j + 5] = f[R_VEL + 2] - vz
+        obs[i, j] = f[R_POS] - px
+        obs[i, j + 1] = f[R_POS + 1] - py
+        obs[i, j + 2] = f[R_POS + 2] - pz
+        obs[i, j + 3] = f[R_VEL] - vx
+        obs[i, j + 4] = f[R_VEL + 1] - vy
+        obs[i, j + 5] = f[R_VEL + 2] - vz
         ce, se = _yaw_diff(heading[0], heading[1], f)  # of yaw - future yaw
-        o[j + 6] = -se
-        o[j + 7] = ce
+        obs[i, j + 6] = -se
+        obs[i, j + 7] = ce
         j += 8
     if ec[E_PHASE_OBS] > 0:
         n_ph = int(ec[E_N_PHASES])
         for q in range(n_ph):
-            o[j + q] = 1.0 if q == phase else 0.0
+            obs[i, j + q] = 1.0 if q == phase else 0.0
         j += n_ph
         e = ends[min(phase + 1, n_ph)]
-        o[j] = e[R_POS] - px
-        o[j + 1] = e[R_POS + 1] - py
-        o[j + 2] = e[R_POS + 2] - pz
+        obs[i, j] = e[R_POS] - px
+        obs[i, j + 1] = e[R_POS + 1] - py
+        obs[i, j + 2] = e[R_POS + 2] - pz
         ce, se = _yaw_diff(heading[0], heading[1], e)
-        o[j + 3] = -se
-        o[j + 4] = ce
+        obs[i, j + 3] = -se
+        obs[i, j + 4] = ce
     for q in range(obs.shape[1]):  # clip into the Box (float32 rounding stays inside it)
-        o[q] = min(max(o[q], obs_lo[q]), -obs_lo[q])
+        obs[i, q] = min(max(obs[i, q], obs_lo[q]), -obs_lo[q])
 
 
 @inline
@@ -177,7 +179,7 @@ def _command(x, ec):
     return c, c / w_max * 2.0 - 1.0
 
 
-@jit  # not inlined: numba's parfor analysis trips over IR-inlined tuples
+@inline
 def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
               term, trunc, info):
     """One control step of vehicle i (see the module docstring)."""
@@ -290,58 +292,72 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
     term[i] = crashed or landed
     steps_max = ec[E_MAX_STEPS]
     trunc[i] = steps_max > 0 and vb[i, V_STEPS] >= steps_max and not term[i]
-    info[i, I_T] = t
-    info[i, I_POS_ERR] = err
-    info[i, I_YAW_ERR] = yaw_err
-    info[i, I_PHASE] = phase
-    info[i, I_TD] = 1.0 if td else 0.0
-    info[i, I_TD_SPEED] = touch if td else 0.0
-    info[i, I_CRASHED] = 1.0 if crashed else 0.0
-    info[i, I_LANDED] = 1.0 if landed else 0.0
-    info[i, I_R0], info[i, I_R0 + 1], info[i, I_R0 + 2], info[i, I_R0 + 3] = r0, r1, r2, r3
-    info[i, I_R0 + 4], info[i, I_R0 + 5], info[i, I_R0 + 6] = r4, r5, r6
+    info[I_T, i] = t
+    info[I_POS_ERR, i] = err
+    info[I_YAW_ERR, i] = yaw_err
+    info[I_PHASE, i] = phase
+    info[I_TD, i] = 1.0 if td else 0.0
+    info[I_TD_SPEED, i] = touch if td else 0.0
+    info[I_CRASHED, i] = 1.0 if crashed else 0.0
+    info[I_LANDED, i] = 1.0 if landed else 0.0
+    info[I_R0, i], info[I_R0 + 1, i], info[I_R0 + 2, i], info[I_R0 + 3, i] = r0, r1, r2, r3
+    info[I_R0 + 4, i], info[I_R0 + 5, i], info[I_R0 + 6, i] = r4, r5, r6
     if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:  # else the columns are left unset
-        _summary(i, vb, tc, ec, crashed, info[i])
+        _summary(i, vb, tc, ec, crashed, info)
     _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, vb, ref, ends, ec,
                  obs_lo, obs, True)
 
 
 @inline
-def _summary(i, vb, tc, ec, crashed, row):
-    """The episode summary as if the episode ended now, into the info row's summary columns."""
+def _summary(i, vb, tc, ec, crashed, info):
+    """The episode summary as if the episode ended now, into vehicle i's summary columns."""
     n = max(vb[i, V_STEPS], 1.0)
     landed = vb[i, V_LANDED] > 0.5
     td = vb[i, V_TOUCHDOWN]
     j = I_SUCCESS
-    row[j] = 1.0 if C.success(tc, vb[i, V_ACC:], crashed and not landed, landed,
-                              vb[i, V_K] * ec[E_DT]) else 0.0
-    row[j + 1] = math.sqrt(vb[i, V_SQ_ERR] / n)
-    row[j + 2] = vb[i, V_MAX_ERR]
-    row[j + 3] = vb[i, V_MAX_HEAD] * 180.0 / np.pi
-    row[j + 4] = vb[i, V_ENERGY]
-    row[j + 5] = vb[i, V_ENERGY] / ec[E_BATTERY_WH]
-    row[j + 6] = 0.0 if math.isnan(td) else 1.0
-    row[j + 7] = 0.0 if math.isnan(td) else td
-    row[j + 8] = vb[i, V_RETURN]
-    row[j + 9] = vb[i, V_STEPS]
+    info[j, i] = 1.0 if C.success(tc, vb[i, V_ACC:], crashed and not landed, landed,
+                                  vb[i, V_K] * ec[E_DT]) else 0.0
+    info[j + 1, i] = math.sqrt(vb[i, V_SQ_ERR] / n)
+    info[j + 2, i] = vb[i, V_MAX_ERR]
+    info[j + 3, i] = vb[i, V_MAX_HEAD] * 180.0 / np.pi
+    info[j + 4, i] = vb[i, V_ENERGY]
+    info[j + 5, i] = vb[i, V_ENERGY] / ec[E_BATTERY_WH]
+    info[j + 6, i] = 0.0 if math.isnan(td) else 1.0
+    info[j + 7, i] = 0.0 if math.isnan(td) else td
+    info[j + 8, i] = vb[i, V_RETURN]
+    info[j + 9, i] = vb[i, V_STEPS]
+
+
+@jit  # not inlined into step_parallel: numba's parfor analysis trips over IR-inlined tuples
+def _step_range(lo, hi, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs,
+                reward, term, trunc, info):
+    """Vehicles lo .. hi - 1, one core (one call per block: passing 16 arrays costs reference
+    counting, measured 70 ns per vehicle-step when it was one call per vehicle)."""
+    for i in range(lo, hi):
+        _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
+                  term, trunc, info)
+
+
+#: Vehicles per parallel work item.
+BLOCK = 64
 
 
 @jit
 def step(a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward, term, trunc,
          info):
     """All vehicles, one core."""
-    for i in range(state.shape[0]):
-        _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
-                  term, trunc, info)
+    _step_range(0, state.shape[0], a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo,
+                obs, reward, term, trunc, info)
 
 
 @jit_parallel
 def step_parallel(a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
                   term, trunc, info):
-    """All vehicles spread over all cores."""
-    for i in prange(state.shape[0]):
-        _step_one(np.int64(i), a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs,
-                  reward, term, trunc, info)
+    """All vehicles spread over all cores, in blocks of BLOCK."""
+    n = state.shape[0]
+    for b in prange((n + BLOCK - 1) // BLOCK):
+        _step_range(b * BLOCK, min(n, (b + 1) * BLOCK), a, state, params, vb, noise, delay, ref,
+                    ends, tc, ec, obs_lo, obs, reward, term, trunc, info)
 
 
 @jit
@@ -354,3 +370,47 @@ def observe(mask, state, vb, noise, ref, ends, ec, obs_lo, obs):
             rot, heading, e_pos, e_vel, yaw_e, phase = _kinematics(s, ref, k)
             _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, vb, ref,
                          ends, ec, obs_lo, obs, False)
+
+
+@jit
+def reset(idx, k0, x, ref0, rc, packed, packed_all, state, vb, delay):
+    """New episodes for vehicles idx[j] at reference rows k0[j] from uniform draws x[j] (layout:
+    `QuadCore.reset`): start state, parameter mismatch, mean wind, cleared buffer."""
+    for j in range(idx.size):
+        i, k = idx[j], k0[j]
+        u = 2.0 * x[j, 1:13] - 1.0  # start offsets in [-1, 1] (times the spreads below)
+        r = ref0[k]
+        air = 0.0 if rc[RC_ON_GROUND] > 0 and r[R_POS + 2] <= 1e-9 else 1.0
+        s = state[i]
+        for q in range(3):
+            s[q] = r[R_POS + q] + air * u[q] * rc[RC_POS_SPREAD]
+            s[3 + q] = air * (r[R_VEL + q] + u[6 + q] * rc[RC_VEL_SPREAD])
+            s[10 + q] = air * u[9 + q] * rc[RC_RATE_SPREAD]
+        s[2] = max(s[2], 0.0)
+        tilt = air * rc[RC_ATT_SPREAD]
+        s[6], s[7], s[8], s[9] = euler_zyx_to_quat_scalar(
+            u[3] * tilt, u[4] * tilt, r[R_YAW] + u[5] * rc[RC_YAW_SPREAD])
+        for q in range(4):
+            s[13 + q] = air * rc[RC_W_HOVER]
+            for d in range(delay.shape[0]):
+                delay[d, i, q] = s[13 + q]
+        if rc[RC_RANDOMIZE] > 0:
+            pa, f = packed_all[i], 2.0 * x[j, 13:20] - 1.0
+            pa[:] = packed[0]
+            pa[P_MASS] *= 1.0 + rc[RC_MASS] * f[0]
+            for q in range(3):
+                pa[P_IXX + q] *= 1.0 + rc[RC_INERTIA] * f[1 + q]
+                pa[P_INV_I + q] = 1.0 / pa[P_IXX + q]
+            pa[P_INV_MASS] = 1.0 / pa[P_MASS]
+            pa[P_KT] *= 1.0 + rc[RC_KT] * f[4]
+            pa[P_KM] *= 1.0 + rc[RC_KM] * f[5]
+            pa[P_TAU] *= 1.0 + rc[RC_TAU] * f[6]
+        b = vb[i]
+        b[:] = 0.0
+        mag, ang = x[j, 20] * rc[RC_WIND], x[j, 21] * 2.0 * np.pi
+        b[V_WIND], b[V_WIND + 1] = mag * math.cos(ang), mag * math.sin(ang)
+        b[V_TOUCHDOWN] = np.nan
+        for q in range(len(C.A_FRESH)):
+            b[V_ACC + q] = C.A_FRESH[q]
+        b[V_K] = k
+        b[V_AIRBORNE] = 1.0 if s[2] > rc[RC_AIRBORNE_H] else 0.0

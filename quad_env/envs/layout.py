@@ -1,7 +1,7 @@
 """Array layouts shared by the compiled env step (`kernels`) and `QuadCore` (written once, here).
 
 Per-vehicle buffer `vb` (N, VB_DIM) float64: everything an episode carries besides the 17-value
-simulator state. Info columns `INFO_KEYS` (N, INFO_DIM) float64: what each step reports.
+simulator state. Info array (INFO_DIM, N) float64, rows `INFO_KEYS`: what each step reports.
 """
 
 from __future__ import annotations
@@ -40,3 +40,9 @@ INT_KEYS = ("phase", "episode_steps")
  E_N_PHASES, E_ERR_DECAY, E_KT_NOMINAL, E_BATTERY_WH, E_ACT_NOISE, E_GUST_STD, E_GUST_PHI,
  E_OBS_POS, E_OBS_VEL, E_OBS_RATE, E_NOISE, E_DELAY, E_MAX_STEPS, E_ALWAYS_SUMMARY) = range(23)
 E_DIM = 23  # E_MAX_STEPS: the vector env's time limit (0: none); E_ALWAYS_SUMMARY: 1 = every step
+
+# ---- reset constants vector `rc` (float64): start distribution and parameter mismatch
+(RC_POS_SPREAD, RC_VEL_SPREAD, RC_ATT_SPREAD, RC_RATE_SPREAD, RC_YAW_SPREAD, RC_ON_GROUND,
+ RC_W_HOVER, RC_AIRBORNE_H, RC_RANDOMIZE, RC_MASS, RC_INERTIA, RC_KT, RC_KM, RC_TAU,
+ RC_WIND) = range(15)
+RC_DIM = 15  # spreads are already scaled by the start_spread factor

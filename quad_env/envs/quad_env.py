@@ -87,7 +87,7 @@ ENV_DOC = """
     | profile | "nominal" | "nominal" or "perturbed" (`quad_env.envs.profiles`) |
     | profile_overrides | None | dict of Profile fields to change, e.g. {"wind_mean_n": 0.3} |
     | control_hz | 50 | control rate [Hz] |
-    | substeps | 2 | RK4 substeps per control step |
+    | substeps | 1 | RK4 substeps per control step (see the version history) |
     | integrator | "rk4" | "rk4", "report" or "euler" |
     | action_type | "normalized" | or "rotor_speed" (rad/s) |
     | start_spread | profile's | scale of the random start offsets |
@@ -98,8 +98,18 @@ ENV_DOC = """
       bonus counted from the touchdown time itself, which paid for landing early (it now counts
       from the reference's touchdown at 32 s and fades out for earlier touchdowns), and its
       quality was exp(-max(v_td - 0.01, 0) / 0.05). Random start times lie on the control
-      grid; the effort term uses the clipped action.
+      grid; the effort term uses the clipped action. The default `substeps` went from 2 to 1:
+      measured with the feedback baseline, one RK4 step per 20 ms stays within 1.5e-7 m of 8
+      substeps over a whole nominal Maneuver (2 substeps: 9e-9 m), and the second substep
+      cost a third of the env step (the shipped policies, trained with 2, were re-evaluated).
 """
+
+
+def _rows_of(a: np.ndarray) -> np.ndarray:
+    """(m, D) array -> (m,) object array of its rows (views of `a`)."""
+    if not a.shape[0]:
+        return np.empty(0, dtype=object)
+    return np.frompyfunc(a.__getitem__, 1, 1)(np.arange(a.shape[0]))
 
 
 class QuadEnv(gym.Env):
@@ -134,7 +144,7 @@ class QuadEnv(gym.Env):
         obs, reward, terminated, _, info = self.core.step(action)
         # The running episode summary rides along every step: the env cannot see the TimeLimit
         # around it, so whichever step ends the episode carries is_success and the metrics.
-        out = dict(zip(INFO_KEYS, info[0].tolist(), strict=True))
+        out = dict(zip(INFO_KEYS, info[:, 0].tolist(), strict=True))
         for k in BOOL_KEYS:
             out[k] = out[k] > 0.5
         for k in INT_KEYS:
@@ -201,19 +211,19 @@ class QuadVectorEnv(VectorEnv):
             for k, v in core.info_dict(info, SUMMARY_KEYS, rows=done).items():
                 infos[k] = v
                 infos["_" + k] = done
-            last_obs, last_state = obs[idx], core.state[idx]  # copies (fancy indexing)
+            # object arrays of per-row copies, filled in one C loop (a Python loop cost
+            # 0.6 us per finished episode)
             final = np.empty(self.num_envs, dtype=object)
             final_state = np.empty(self.num_envs, dtype=object)
-            for j, i in enumerate(idx):
-                final[i] = last_obs[j]
-                final_state[i] = last_state[j]
+            final[idx] = _rows_of(obs[idx])
+            final_state[idx] = _rows_of(core.state[idx])
             infos["final_obs"] = final
             infos["_final_obs"] = done
             # the simulator state at the end (for logging and recording, not for agents)
             infos["final_state"] = final_state
             infos["_final_state"] = done
             core.reset(done)
-            obs[idx] = core.observe_now(done)[idx]
+            core.observe_now(done, out=obs)
         return obs, reward, terminated, truncated, infos
 
     def close_extras(self, **kwargs):
