@@ -30,11 +30,17 @@ def save_run_state(model, folder: Path, replay_buffer: bool = False) -> None:
 
 class SuccessEval(BaseCallback):
     """Every `freq` env steps: deterministic episodes of the full registered length, side by
-    side, on each profile; keeps the best model by (mean success rate, -mean RMSE)."""
+    side, on each profile; keeps the best model by (mean success rate, mean return). (The
+    tie-break was -mean RMSE until a SAC Maneuver policy whose episodes all crashed after
+    1.2 s, with 7 mm RMSE over that second, replaced one that flew the course at 9 cm.)
+    `at_start`: evaluate before the first update too (a warm-started policy competes for best/,
+    so RL that only degrades it cannot lose it)."""
 
     def __init__(self, env_id: str, run_dir: Path, freq: int, n_episodes: int,
-                 profiles: list[str], env_kwargs: dict, seed: int = 10_000):
+                 profiles: list[str], env_kwargs: dict, seed: int = 10_000,
+                 at_start: bool = False):
         super().__init__()
+        self.at_start = at_start
         self.env_id, self.run_dir, self.freq = env_id, Path(run_dir), int(freq)
         self.n_episodes, self.profiles, self.seed = int(n_episodes), list(profiles), seed
         self.env_kwargs = {k: v for k, v in env_kwargs.items()
@@ -50,8 +56,11 @@ class SuccessEval(BaseCallback):
         self.last_eval = self.num_timesteps
         best_file = self.run_dir / "best" / "score.txt"
         if best_file.is_file():  # resumed: keep the best of the earlier part
-            a, b = best_file.read_text().split()
-            self.best = (float(a), float(b))
+            a, b, *kind = best_file.read_text().split()
+            # a file of the RMSE tie-break: its success rate stands, any return beats it
+            self.best = (float(a), float(b) if kind == ["return"] else -np.inf)
+        elif self.at_start:
+            self.evaluate()
 
     def _on_step(self) -> bool:
         if self.num_timesteps - self.last_eval >= self.freq:
@@ -63,17 +72,18 @@ class SuccessEval(BaseCallback):
         norm = self.model.get_vec_normalize_env()
         agent = LearnedAgent(self.model, norm if norm is not None and norm.norm_obs else None)
         row = {"timesteps": self.num_timesteps, "wall_s": round(time.time() - self.t0, 1)}
-        rates, rmses = [], []
+        rates, rmses, returns = [], [], []
         for prof in self.profiles:
             res = run_episodes(agent, self.env_id, self.n_episodes, profile=prof, seed=self.seed,
                                **self.env_kwargs)
             rates.append(res.rate())
             rmses.append(res.mean("pos_rmse"))
+            returns.append(res.mean("episode_return"))
             row[f"success_{prof}"] = rates[-1]
             row[f"pos_rmse_{prof}"] = round(rmses[-1], 4)
             row[f"return_{prof}"] = round(res.mean("episode_return"), 1)
         self.last_success = float(np.mean(rates))
-        score = (self.last_success, -float(np.mean(rmses)))
+        score = (self.last_success, float(np.mean(returns)))
         for k, v in row.items():
             if k not in ("timesteps", "wall_s"):
                 self.logger.record(f"eval/{k}", v)
@@ -86,7 +96,7 @@ class SuccessEval(BaseCallback):
         if score > self.best:
             self.best = score
             save_run_state(self.model, self.run_dir / "best")
-            (self.run_dir / "best" / "score.txt").write_text(f"{score[0]} {score[1]}")
+            (self.run_dir / "best" / "score.txt").write_text(f"{score[0]} {score[1]} return")
         if self.verbose:
             print(row)
         return row

@@ -12,9 +12,14 @@ label is the agent's own action. Then:
    measured on the Maneuver: with them updating and random start times PPO lost the warm
    start, 2 m RMSE after 2.5 M steps; frozen and from t = 0, 0.05 m);
 2. the policy's mean action is regressed on them (MSE);
-3. for PPO, the value head is regressed on the discounted returns of the collected episodes
-   (only where the episode's remaining horizon is known, so that the value starts consistent
-   with the policy and the first updates do not undo step 2).
+3. the value estimate is regressed on the discounted returns of the collected episodes (only
+   where the episode's remaining horizon is known), so that it starts consistent with the
+   policy and the first updates do not undo step 2: PPO's value head on the return from the
+   state, SAC's twin critics (and their targets) on the return after the executed, noisy
+   action; for SAC the collected transitions also go into the replay buffer (`fill_buffer`).
+   (Measured without either: a fresh critic's first updates wiped out the warm start, 1.2 m
+   RMSE after 120,000 steps on the Circle, 3.9 m after 50,000 on the Maneuver. With both, the
+   SAC Maneuver still lost it: every episode crashed at 1.2 s after 50,000 steps.)
 
 The RL algorithm then trains from there as usual; the run folder records that it did this.
 """
@@ -32,15 +37,20 @@ PRETRAIN_KEYS = {
     "action_noise": ((int, float), "std of the Gaussian noise on the executed action"),
     "learning_rate": ((int, float), "Adam learning rate of the regression"),
     "batch_size": ((int,), "regression minibatch"),
+    "fill_buffer": ((bool,), "SAC: put the collected transitions into the replay buffer"),
 }
 DEFAULTS = {"agent": "feedback", "timesteps": 500_000, "epochs": 10, "action_noise": 0.03,
-            "learning_rate": 1e-3, "batch_size": 2048}
+            "learning_rate": 1e-3, "batch_size": 2048, "fill_buffer": True}
 
 
 def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: float,
-            seed: int, gamma: float, env_kwargs: dict, max_episode_steps: int | None):
-    """Fly `agent_name` on `n_envs` vehicles: (raw obs, agent actions, discounted returns, mask
-    of the samples whose return is known to within 1 %)."""
+            seed: int, gamma: float, env_kwargs: dict, max_episode_steps: int | None,
+            transitions: bool = False):
+    """Fly `agent_name` on `n_envs` vehicles: (raw obs, agent actions, executed actions,
+    discounted returns, mask of the samples whose return is known to within 1 %), flattened;
+    with `transitions`, also the per-step arrays (steps, n_envs, ...) of a replay buffer: obs,
+    next obs (the final one where an episode ended), executed action, reward, terminated,
+    truncated."""
     import gymnasium as gym
 
     from .analytic import AGENTS
@@ -53,9 +63,11 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
     steps = max(1, int(timesteps) // n_envs)
     obs_all = np.empty((steps, n_envs, venv.single_observation_space.shape[0]), np.float32)
     act_all = np.empty((steps, n_envs, 4), np.float32)
+    exec_all = np.empty((steps, n_envs, 4), np.float32)
     rew = np.empty((steps, n_envs))
     ended = np.empty((steps, n_envs), dtype=bool)
     terminal = np.empty((steps, n_envs), dtype=bool)
+    next_all = np.empty_like(obs_all) if transitions else None
     obs, _ = venv.reset(seed=seed)
     state, starts = None, np.ones(n_envs, dtype=bool)
     lo, hi = venv.single_action_space.low, venv.single_action_space.high
@@ -64,9 +76,14 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
         action = np.clip(action, lo, hi)
         obs_all[t], act_all[t] = obs, action
         executed = np.clip(action + noise * rng.standard_normal(action.shape), lo, hi)
-        obs, r, te, tr, _ = venv.step(executed.astype(np.float32))
+        exec_all[t] = executed
+        obs, r, te, tr, info = venv.step(executed.astype(np.float32))
         rew[t], terminal[t], ended[t] = r, te, te | tr
         starts = te | tr
+        if transitions:
+            next_all[t] = obs
+            for i in np.flatnonzero(starts):
+                next_all[t, i] = info["final_obs"][i]
     venv.close()
     # discounted returns, backwards; a segment cut by a time limit or by the end of collection
     # has an unknown tail: its samples count only once gamma^k has made the tail negligible
@@ -86,7 +103,10 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
     def flat(a):
         return a.reshape(steps * n_envs, *a.shape[2:])
 
-    return flat(obs_all), flat(act_all), flat(ret), flat(known)
+    out = (flat(obs_all), flat(act_all), flat(exec_all), flat(ret), flat(known))
+    if transitions:
+        out += ((obs_all, next_all, exec_all, rew, terminal, ended & ~terminal),)
+    return out
 
 
 def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
@@ -100,9 +120,15 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
     gamma = float(getattr(model, "gamma", 0.99))
     # from the reference's start: the analytic agents count time from the episode start
     kwargs = {**env_kwargs, "random_start_time": False}
-    obs, act, ret, known = collect(opts["agent"], env_id, env.num_envs, opts["timesteps"],
-                                   float(opts["action_noise"]), seed, gamma, kwargs,
-                                   max_episode_steps)
+    fill = hasattr(model, "replay_buffer") and bool(opts["fill_buffer"])
+    obs, act, executed, ret, known, *demo = collect(
+        opts["agent"], env_id, env.num_envs, opts["timesteps"], float(opts["action_noise"]),
+        seed, gamma, kwargs, max_episode_steps, transitions=fill)
+    if fill:  # SAC learns from the demonstrations as from its own experience
+        for o, o2, a, r, te, tr in zip(*demo[0], strict=True):
+            model.replay_buffer.add(o, o2, a, r, te | tr,
+                                    [{"TimeLimit.truncated": bool(x)} for x in tr])
+        del demo
     norm = env if isinstance(env, VecNormalize) else None
     if norm is not None and norm.norm_obs:
         norm.obs_rms.mean = obs.mean(axis=0).astype(np.float64)
@@ -116,9 +142,10 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
     policy.set_training_mode(True)
     xt = torch.as_tensor(x, dtype=torch.float32)
     yt = torch.as_tensor(act, dtype=torch.float32)
+    et = torch.as_tensor(executed, dtype=torch.float32)
     rt = torch.as_tensor(ret, dtype=torch.float32)
     kt = torch.as_tensor(known)
-    has_value = hasattr(policy, "predict_values")
+    has_value = hasattr(policy, "predict_values") or hasattr(policy, "critic")
     params = list(policy.parameters())
     optim = torch.optim.Adam(params, lr=float(opts["learning_rate"]))
     gen = torch.Generator().manual_seed(seed)
@@ -137,8 +164,14 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
         if has_value:
             m = kt[idx]
             if m.any():
-                v = policy.predict_values(bx[m]).squeeze(-1)
-                lv = torch.mean(((v - rt[idx][m]) / ret_scale) ** 2)
+                target = rt[idx][m]
+                if hasattr(policy, "critic"):  # SAC: each critic's Q(s, executed action)
+                    qs = policy.critic(bx[m], et[idx][m])
+                    lv = sum(torch.mean(((q.squeeze(-1) - target) / ret_scale) ** 2)
+                             for q in qs) / len(qs)
+                else:
+                    v = policy.predict_values(bx[m]).squeeze(-1)
+                    lv = torch.mean(((v - target) / ret_scale) ** 2)
         return la, lv
 
     with torch.no_grad():
@@ -154,6 +187,8 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
             optim.step()
     with torch.no_grad():
         after = [float(v) for v in losses(probe)]
+    if hasattr(policy, "critic_target"):
+        policy.critic_target.load_state_dict(policy.critic.state_dict())
     policy.set_training_mode(False)
     stats = {"agent": opts["agent"], "samples": int(n), "action_mse_before": before[0],
              "action_mse_after": after[0], "value_loss_before": before[1],

@@ -184,7 +184,8 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
     if ev.get("n_episodes", 0) > 0:
         evaluator = SuccessEval(env_id, run_dir, ev.get("freq", max(total // 10, 1)),
                                 ev["n_episodes"], ev.get("profiles", ["nominal"]),
-                                block.get("env_kwargs", {}))
+                                block.get("env_kwargs", {}),
+                                at_start=resume is None and bool(block.get("pretrain")))
         callbacks.append(evaluator)
     callbacks.append(Checkpoint(run_dir, block.get("checkpoint_freq", max(total // 10, 1)),
                                 save_replay_buffer))
@@ -209,7 +210,7 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
         meta["steps_per_s_last_part"] = round((model.num_timesteps - steps0) / max(wall, 1e-9))
         meta["status"] = status
         if evaluator is not None and np.isfinite(evaluator.best[0]):
-            meta["best_eval"] = {"success": evaluator.best[0], "pos_rmse": -evaluator.best[1]}
+            meta["best_eval"] = {"success": evaluator.best[0], "return": evaluator.best[1]}
         _write_meta(run_dir, meta)
         env.close()
         if status == "interrupted":

@@ -28,16 +28,25 @@ quad_env/Hover-v0:
 
 quad_env/Circle-v0:
   <<: *base
-  n_timesteps: !!float 3e5
+  n_timesteps: !!float 1.5e6   # measured: 0 % success and 1.8 m RMSE at 0.3 M steps
   max_episode_steps: 750
   env_kwargs: {profile: perturbed, random_start_time: true}
-  eval: {freq: 60000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 60000
+  eval: {freq: 150000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 150000
 
 quad_env/Maneuver-v0:
   <<: *base
-  n_timesteps: !!float 1e6
-  max_episode_steps: 1500
-  env_kwargs: {profile: perturbed, random_start_time: true}
-  eval: {freq: 200000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 200000
+  # SAC did not improve on its warm start in any variant tried (each within 50,000 steps):
+  # a fresh critic took the RMSE from 0.09 m to 3.9 m; critics fitted to the returns plus the
+  # demonstrations in the replay buffer (below) crashed every episode at 1.2 s. best/ keeps the
+  # warm start (evaluated before the first update), which these 100,000 steps do not beat.
+  n_timesteps: !!float 1e5
+  max_episode_steps: 1750  # 35 s: an episode from t = 0 reaches the 32 s touchdown
+  learning_starts: 0       # the warm start fills the replay buffer with demonstrations
+  target_entropy: -6.0     # about std 0.05 per rotor (the default -4 doubles it)
+  ent_coef: auto_0.01      # start the temperature low: at 1 its entropy bonus swamps the reward
+  # as the PPO Maneuver: first imitate the feedback baseline (agents/pretrain.py), from t = 0
+  pretrain: {agent: feedback, timesteps: !!float 1e6, epochs: 20, action_noise: 0.03}
+  env_kwargs: {profile: perturbed, random_start_time: false}
+  eval: {freq: 25000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 25000

@@ -140,6 +140,38 @@ def test_warm_start_imitates_the_feedback_baseline():
         cfg.load("ppo", "quad_env/Hover-v0", None, {"pretrain": {"agent": "oracle"}})
 
 
+def test_sac_warm_start_fits_the_actor_and_both_critics():
+    """SAC: the actor imitates the agent, both critics move to the returns, the target
+    critics start equal to them (so the first TD targets agree with the fitted values), and
+    the replay buffer holds the demonstrations: consistent transitions (next obs of a step
+    = obs of the following one) with the agent's episodes ending in it."""
+    import torch
+    from stable_baselines3 import SAC
+
+    from agents.pretrain import warm_start
+    from agents.training import make_env
+
+    block = cfg.load("sac", "quad_env/Hover-v0", None, {"n_envs": 8})
+    env = make_env("quad_env/Hover-v0", block, 0)
+    model = SAC("MlpPolicy", env, seed=0, device="cpu", learning_starts=0)
+    stats = warm_start(model, env, "quad_env/Hover-v0",
+                       {"agent": "feedback", "timesteps": 8000, "epochs": 20, "batch_size": 256},
+                       0, {"profile": "perturbed"}, 600, log=lambda *_: None)
+    assert stats["action_mse_after"] < 0.25 * stats["action_mse_before"]
+    assert stats["value_loss_after"] < 0.25 * stats["value_loss_before"]
+    for a, b in zip(model.policy.critic.parameters(), model.policy.critic_target.parameters(),
+                    strict=True):
+        assert torch.equal(a, b)
+    buf = model.replay_buffer
+    assert buf.size() * env.num_envs == 8000
+    live = ~buf.dones[:buf.size() - 1].astype(bool)
+    assert np.array_equal(buf.next_observations[:buf.size() - 1][live],
+                          buf.observations[1:buf.size()][live])
+    # the 600-step time limit cut one episode per vehicle: done, marked as a timeout
+    assert buf.dones[:buf.size()].sum() == env.num_envs
+    assert np.array_equal(buf.timeouts[:buf.size()], buf.dones[:buf.size()])
+
+
 def test_shipped_configs_load_for_every_env():
     import quad_env
 

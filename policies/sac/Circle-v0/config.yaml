@@ -29,11 +29,11 @@ config:
     profile: perturbed
     random_start_time: true
   eval:
-    freq: 60000
+    freq: 150000
     n_episodes: 16
     profiles:
     - nominal
     - perturbed
-  n_timesteps: 300000
+  n_timesteps: 1500000
   max_episode_steps: 750
-  checkpoint_freq: 60000
+  checkpoint_freq: 150000
