@@ -19,11 +19,11 @@ from .layout import (BOOL_KEYS, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_D
                      E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
                      E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
                      E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, INFO_DIM, INFO_KEYS, INT_KEYS, I_,
-                     RC_AIRBORNE_H, RC_ATT_SPREAD, RC_DIM, RC_INERTIA, RC_KM, RC_KT, RC_MASS,
-                     RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_TAU,
-                     RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD, REF_DIM, REWARD_KEYS, R_COS,
-                     R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, SUMMARY_KEYS, VB_DIM, V_ACC, V_AIRBORNE,
-                     V_ERR_AVG, V_K, V_STEPS, V_TOUCHDOWN, V_WIND)
+                     RC_AIRBORNE_H, RC_ATT_SPREAD, RC_DIM, RC_HALF_SUBSTEP, RC_INERTIA, RC_KM,
+                     RC_KT, RC_MASS, RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD,
+                     RC_TAU, RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD, REF_DIM,
+                     REWARD_KEYS, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, SUMMARY_KEYS, VB_DIM,
+                     V_ACC, V_AIRBORNE, V_DECAY, V_ERR_AVG, V_K, V_STEPS, V_TOUCHDOWN, V_WIND)
 from .profiles import Profile, resolve
 
 R_MAX = kernels.R_MAX  # best possible step reward
@@ -110,6 +110,7 @@ class QuadCore:
         rc[RC_INERTIA] = prof.inertia
         rc[RC_KT], rc[RC_KM], rc[RC_TAU] = prof.k_thrust, prof.k_moment, prof.motor_tau
         rc[RC_WIND] = prof.wind_mean_n
+        rc[RC_HALF_SUBSTEP] = self.dt / substeps  # the substep h of motor_decay(p, h)
         self.rc = rc
         self.state = np.zeros((n, dynamics.STATE_DIM))
         self.vb = np.zeros((n, VB_DIM))
@@ -132,7 +133,8 @@ class QuadCore:
         span = task.reference.start_span if self.random_start_time else 0.0
         self._tabulate(int(np.ceil((span + 2 * task.duration_s) / self.dt)) + 1)
         self.vb[:, V_TOUCHDOWN] = np.nan
-        self.vb[:, V_ACC:] = checks.A_FRESH
+        self.vb[:, V_ACC:V_ACC + checks.A_DIM] = checks.A_FRESH
+        self.vb[:, V_DECAY] = dynamics.kernels.motor_decay(self.packed[0], self.dt / substeps)
 
     # ---- reference tables --------------------------------------------------------------------
     @staticmethod

@@ -28,11 +28,11 @@ from .layout import (E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRA
                      E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
                      E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
                      E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, I_, RC_AIRBORNE_H, RC_ATT_SPREAD,
-                     RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE,
-                     RC_RATE_SPREAD, RC_TAU, RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD,
-                     R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, V_ACC, V_AIRBORNE, V_ENERGY,
-                     V_ERR_AVG, V_GUST, V_K, V_LANDED, V_MAX_ERR, V_MAX_HEAD, V_RETURN, V_SQ_ERR,
-                     V_STEPS, V_TOUCHDOWN, V_WIND)
+                     RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND,
+                     RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_TAU, RC_VEL_SPREAD, RC_WIND,
+                     RC_W_HOVER, RC_YAW_SPREAD, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, V_ACC,
+                     V_AIRBORNE, V_DECAY, V_ENERGY, V_ERR_AVG, V_GUST, V_K, V_LANDED, V_MAX_ERR,
+                     V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS, V_TOUCHDOWN, V_WIND)
 
 # Reward weights (per step): every term is bounded so that a step of flight is always worth
 # more than zero and crashing early never pays (docs in the env docstring).
@@ -213,7 +213,7 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
     cmd = dyn.clip_cmds((c0, c1, c2, c3), p[P_WMAX])
     dt, substeps = ec[E_DT], int(ec[E_SUBSTEPS])
     s, w, touch = dyn.advance(p, s, w, cmd, fe, (0.0, 0.0, 0.0), dt, substeps, int(ec[E_INTEG]),
-                              ec[E_DRAG] > 0, True, dyn.motor_decay(p, dt / substeps))
+                              ec[E_DRAG] > 0, True, vb[i, V_DECAY])
     dyn.store_state(state[i], s, w)
     vb[i, V_K] += 1.0
     vb[i, V_STEPS] += 1.0
@@ -259,7 +259,7 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
         r4 = -min(W_RATE * om2, RATE_CAP)
         r5 = -min(W_EFFORT * eff, EFFORT_CAP)
     r6 = -CRASH_PENALTY if crashed else 0.0
-    acc = vb[i, V_ACC:]
+    acc = vb[i, V_ACC:V_ACC + C.A_DIM]
     if tc[C.C_ON_GROUND] > 0:
         ok, quality = C.landing_quality(tc, s, touch, rot[8])
         if landed:
@@ -315,7 +315,7 @@ def _summary(i, vb, tc, ec, crashed, info):
     landed = vb[i, V_LANDED] > 0.5
     td = vb[i, V_TOUCHDOWN]
     j = I_SUCCESS
-    info[j, i] = 1.0 if C.success(tc, vb[i, V_ACC:], crashed and not landed, landed,
+    info[j, i] = 1.0 if C.success(tc, vb[i, V_ACC:V_ACC + C.A_DIM], crashed and not landed, landed,
                                   vb[i, V_K] * ec[E_DT]) else 0.0
     info[j + 1, i] = math.sqrt(vb[i, V_SQ_ERR] / n)
     info[j + 2, i] = vb[i, V_MAX_ERR]
@@ -414,3 +414,6 @@ def reset(idx, k0, x, ref0, rc, packed, packed_all, state, vb, delay):
             b[V_ACC + q] = C.A_FRESH[q]
         b[V_K] = k
         b[V_AIRBORNE] = 1.0 if s[2] > rc[RC_AIRBORNE_H] else 0.0
+        # one exp per episode, not per step
+        b[V_DECAY] = dyn.motor_decay(packed_all[i] if rc[RC_RANDOMIZE] > 0 else packed[0],
+                                     rc[RC_HALF_SUBSTEP])

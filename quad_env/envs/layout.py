@@ -16,7 +16,8 @@ V_SQ_ERR, V_MAX_ERR, V_MAX_HEAD, V_ENERGY, V_RETURN, V_TOUCHDOWN = 9, 10, 11, 12
 V_AIRBORNE, V_LANDED = 15, 16  # flags 1/0: climbed above the airborne height; has landed
 V_K, V_STEPS = 17, 18  # reference index k (t = k dt) and steps in this episode (integers)
 V_ACC = 19  # 19:23 the task's accumulators (quad_env.tasks.checks A_*)
-VB_DIM = V_ACC + A_DIM
+V_DECAY = V_ACC + A_DIM  # the motor lag's decay per half substep (dynamics.kernels.motor_decay)
+VB_DIM = V_DECAY + 1
 
 # ---- reference tables: (1 + previews, K, REF_DIM), row k = the reference at t = k dt (+ h)
 R_POS, R_VEL, R_YAW, R_PHASE, R_COS, R_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
@@ -44,5 +45,5 @@ E_DIM = 23  # E_MAX_STEPS: the vector env's time limit (0: none); E_ALWAYS_SUMMA
 # ---- reset constants vector `rc` (float64): start distribution and parameter mismatch
 (RC_POS_SPREAD, RC_VEL_SPREAD, RC_ATT_SPREAD, RC_RATE_SPREAD, RC_YAW_SPREAD, RC_ON_GROUND,
  RC_W_HOVER, RC_AIRBORNE_H, RC_RANDOMIZE, RC_MASS, RC_INERTIA, RC_KT, RC_KM, RC_TAU,
- RC_WIND) = range(15)
-RC_DIM = 15  # spreads are already scaled by the start_spread factor
+ RC_WIND, RC_HALF_SUBSTEP) = range(16)
+RC_DIM = 16  # spreads are already scaled by the start_spread factor
