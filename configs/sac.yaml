@@ -28,7 +28,9 @@ quad_env/Hover-v0:
 
 quad_env/Circle-v0:
   <<: *base
-  n_timesteps: !!float 1.5e6   # measured: 0 % success and 1.8 m RMSE at 0.3 M steps
+  # measured: 0 % and 1.8 m RMSE at 0.3 M steps; 100 % / 100 % (16 episodes) first at 1.35 M.
+  # The shipped run: 1.5 M, then --resume to 2.5 M (its replay buffer not kept); best at 2.1 M
+  n_timesteps: !!float 2.5e6
   max_episode_steps: 750
   env_kwargs: {profile: perturbed, random_start_time: true}
   eval: {freq: 150000, n_episodes: 16, profiles: [nominal, perturbed]}
