@@ -81,7 +81,7 @@ class SuccessEval(BaseCallback):
             returns.append(res.mean("episode_return"))
             row[f"success_{prof}"] = rates[-1]
             row[f"pos_rmse_{prof}"] = round(rmses[-1], 4)
-            row[f"return_{prof}"] = round(res.mean("episode_return"), 1)
+            row[f"return_{prof}"] = round(returns[-1], 1)
         self.last_success = float(np.mean(rates))
         score = (self.last_success, float(np.mean(returns)))
         for k, v in row.items():

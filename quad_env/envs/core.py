@@ -121,9 +121,6 @@ class QuadCore:
         self.draws = np.zeros((n, RESET_BLOCK, RESET_DRAWS))
         self.draws_idx = np.full(n, RESET_BLOCK)
         self._no_noise = np.zeros((n, NOISE_DIM))
-        # Reused by every step (`info_dict` copies out of it): a fresh (N, INFO_DIM) array per
-        # step is megabytes at N = 4096 and may come from new pages that the OS zeroes first.
-        self._info = np.zeros((n, INFO_DIM))
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
         self._step = kernels.step_parallel if n >= dynamics.PARALLEL_MIN_VEHICLES else kernels.step
@@ -295,8 +292,7 @@ class QuadCore:
         (N,) and the info array (INFO_DIM, N), rows in INFO_KEYS order (`info_dict` turns it
         into a dict; the summary rows only where set, see `set_time_limit`). Key-major, so that
         each key is one contiguous array (vehicle-major, reading 16 keys cost 100 us at
-        N = 4096). The info array is
-        reused by the next step."""
+        N = 4096)."""
         a = self.check_action(action)
         noise = self._noise() if self.profile.per_step_noise else self._no_noise
         self._k_hi += 1
