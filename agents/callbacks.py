@@ -38,8 +38,9 @@ class SuccessEval(BaseCallback):
 
     def __init__(self, env_id: str, run_dir: Path, freq: int, n_episodes: int,
                  profiles: list[str], env_kwargs: dict, seed: int = 10_000,
-                 at_start: bool = False):
+                 at_start: bool = False, frame_stack: int = 1):
         super().__init__()
+        self.frame_stack = frame_stack
         self.at_start = at_start
         self.env_id, self.run_dir, self.freq = env_id, Path(run_dir), int(freq)
         self.n_episodes, self.profiles, self.seed = int(n_episodes), list(profiles), seed
@@ -70,7 +71,8 @@ class SuccessEval(BaseCallback):
 
     def evaluate(self) -> dict:
         norm = self.model.get_vec_normalize_env()
-        agent = LearnedAgent(self.model, norm if norm is not None and norm.norm_obs else None)
+        agent = LearnedAgent(self.model, norm if norm is not None and norm.norm_obs else None,
+                             frame_stack=self.frame_stack)
         row = {"timesteps": self.num_timesteps, "wall_s": round(time.time() - self.t0, 1)}
         rates, rmses, returns = [], [], []
         for prof in self.profiles:

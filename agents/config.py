@@ -31,6 +31,7 @@ BLOCK_KEYS = {
     "eval": ((dict,), "evaluation during training, keys in EVAL_KEYS"),
     "checkpoint_freq": ((int, float), "environment steps between checkpoints"),
     "pretrain": ((dict,), "behaviour-cloning warm start, keys in agents.pretrain.PRETRAIN_KEYS"),
+    "frame_stack": ((int,), "the policy sees the last k observations (agents/history.py)"),
 }
 EVAL_KEYS = {
     "freq": ((int, float), "environment steps between evaluations"),
@@ -117,7 +118,9 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
     for key in REQUIRED:
         if key not in block:
             raise ConfigError(f"{where}: {env_id!r} is missing the required key {key!r}")
-    for key in ("n_envs", "n_timesteps"):
+    for key in ("n_envs", "n_timesteps", "frame_stack"):
+        if key not in block:
+            continue
         if block[key] < 1:
             raise ConfigError(f"{where}: key {key!r} must be >= 1, got {block[key]!r}")
     block["n_timesteps"] = int(block["n_timesteps"])

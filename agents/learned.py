@@ -14,6 +14,8 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from .history import FrameStack, check_frame_stack, stacked_space
+
 MODEL, NORM, CONFIG, META = "model.zip", "vecnormalize.pkl", "config.yaml", "meta.json"
 BEST = "best"
 
@@ -25,18 +27,37 @@ class AgentLoadError(ValueError):
 class LearnedAgent:
     """SB3's `predict` on raw env observations (normalised here with the training stats)."""
 
-    def __init__(self, model, obs_norm=None, env_id: str | None = None, name: str = "learned"):
+    def __init__(self, model, obs_norm=None, env_id: str | None = None, name: str = "learned",
+                 frame_stack: int = 1):
         self.model = model
         self.obs_norm = obs_norm
         self.env_id = env_id
         self.name = name
+        self.frame_stack = check_frame_stack(frame_stack)
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
+        """With `frame_stack` k > 1 the state is the observation history (`FrameStack`):
+        pass back what the last call returned, and `episode_start` where an episode began."""
         obs = np.asarray(observation, dtype=np.float32)
+        history = None
+        if self.frame_stack > 1:
+            single = obs.ndim == 1
+            rows = obs.reshape(1, -1) if single else obs
+            if isinstance(state, FrameStack):
+                history = state
+                starts = None if episode_start is None else np.asarray(episode_start, bool)
+                stacked, _ = history.push(rows, starts.reshape(-1) if starts is not None
+                                          else None)
+            else:
+                history = FrameStack(self.frame_stack)
+                stacked = history.reset(rows)
+            obs = stacked[0] if single else stacked
         if self.obs_norm is not None:
             obs = self.obs_norm.normalize_obs(obs).astype(np.float32)
-        return self.model.predict(obs, state=state, episode_start=episode_start,
-                                  deterministic=deterministic)
+        action, state = self.model.predict(obs, state=None if history is not None else state,
+                                           episode_start=episode_start,
+                                           deterministic=deterministic)
+        return action, (history if history is not None else state)
 
     @classmethod
     def load(cls, path: str | Path, env_id: str | None = None, name: str | None = None,
@@ -82,7 +103,8 @@ class LearnedAgent:
                 raise AgentLoadError(f"{norm_path} is corrupt: {exc}") from exc
             if not getattr(obs_norm, "norm_obs", False):
                 obs_norm = None
-        agent = cls(model, obs_norm, trained_for, name or conf.get("algo", "learned"))
+        agent = cls(model, obs_norm, trained_for, name or conf.get("algo", "learned"),
+                    frame_stack=(conf.get("config") or {}).get("frame_stack", 1))
         if env_id is not None:
             agent.check_env(env_id)
         return agent
@@ -92,8 +114,8 @@ class LearnedAgent:
         import gymnasium as gym
 
         env = gym.make(env_id)
-        for what, mine, theirs in (("observation", self.model.observation_space,
-                                    env.observation_space),
+        obs_space = stacked_space(env.observation_space, self.frame_stack)
+        for what, mine, theirs in (("observation", self.model.observation_space, obs_space),
                                    ("action", self.model.action_space, env.action_space)):
             if mine.shape != theirs.shape:
                 raise AgentLoadError(f"model {what} shape {mine.shape} does not match "

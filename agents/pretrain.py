@@ -45,15 +45,17 @@ DEFAULTS = {"agent": "feedback", "timesteps": 500_000, "epochs": 10, "action_noi
 
 def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: float,
             seed: int, gamma: float, env_kwargs: dict, max_episode_steps: int | None,
-            transitions: bool = False):
+            transitions: bool = False, frame_stack: int = 1):
     """Fly `agent_name` on `n_envs` vehicles: (raw obs, agent actions, executed actions,
     discounted returns, mask of the samples whose return is known to within 1 %), flattened;
     with `transitions`, also the per-step arrays (steps, n_envs, ...) of a replay buffer: obs,
     next obs (the final one where an episode ended), executed action, reward, terminated,
-    truncated."""
+    truncated. With `frame_stack` k, the observations are the policy's: the last k side by
+    side (`agents.history`); the analytic agent flies on the current one."""
     import gymnasium as gym
 
     from .analytic import AGENTS
+    from .history import FrameStack
 
     venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                         max_episode_steps=max_episode_steps, **env_kwargs)
@@ -61,7 +63,8 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
     agent.bind(venv)
     rng = np.random.default_rng(seed)
     steps = max(1, int(timesteps) // n_envs)
-    obs_all = np.empty((steps, n_envs, venv.single_observation_space.shape[0]), np.float32)
+    obs_dim = venv.single_observation_space.shape[0] * frame_stack
+    obs_all = np.empty((steps, n_envs, obs_dim), np.float32)
     act_all = np.empty((steps, n_envs, 4), np.float32)
     exec_all = np.empty((steps, n_envs, 4), np.float32)
     rew = np.empty((steps, n_envs))
@@ -69,21 +72,27 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
     terminal = np.empty((steps, n_envs), dtype=bool)
     next_all = np.empty_like(obs_all) if transitions else None
     obs, _ = venv.reset(seed=seed)
+    history = FrameStack(frame_stack)
+    seen = history.reset(obs)  # what the policy sees
     state, starts = None, np.ones(n_envs, dtype=bool)
     lo, hi = venv.single_action_space.low, venv.single_action_space.high
     for t in range(steps):
         action, state = agent.predict(obs, state=state, episode_start=starts, deterministic=True)
         action = np.clip(action, lo, hi)
-        obs_all[t], act_all[t] = obs, action
+        obs_all[t], act_all[t] = seen, action
         executed = np.clip(action + noise * rng.standard_normal(action.shape), lo, hi)
         exec_all[t] = executed
         obs, r, te, tr, info = venv.step(executed.astype(np.float32))
         rew[t], terminal[t], ended[t] = r, te, te | tr
         starts = te | tr
-        if transitions:
-            next_all[t] = obs
+        final = None
+        if starts.any():
+            final = np.zeros_like(obs)
             for i in np.flatnonzero(starts):
-                next_all[t, i] = info["final_obs"][i]
+                final[i] = info["final_obs"][i]
+        seen, last = history.push(obs, starts, final)
+        if transitions:
+            next_all[t] = seen if last is None else np.where(starts[:, None], last, seen)
     venv.close()
     # discounted returns, backwards; a segment cut by a time limit or by the end of collection
     # has an unknown tail: its samples count only once gamma^k has made the tail negligible
@@ -110,7 +119,7 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
 
 
 def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
-               max_episode_steps: int | None, log=print) -> dict:
+               max_episode_steps: int | None, log=print, frame_stack: int = 1) -> dict:
     """Behaviour-clone `spec["agent"]` into `model` (SB3 PPO or SAC) in place; returns stats."""
     import torch
     from stable_baselines3.common.vec_env import VecNormalize
@@ -123,7 +132,7 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
     fill = hasattr(model, "replay_buffer") and bool(opts["fill_buffer"])
     obs, act, executed, ret, known, *demo = collect(
         opts["agent"], env_id, env.num_envs, opts["timesteps"], float(opts["action_noise"]),
-        seed, gamma, kwargs, max_episode_steps, transitions=fill)
+        seed, gamma, kwargs, max_episode_steps, transitions=fill, frame_stack=frame_stack)
     if fill:  # SAC learns from the demonstrations as from its own experience
         for o, o2, a, r, te, tr in zip(*demo[0], strict=True):
             model.replay_buffer.add(o, o2, a, r, te | tr,

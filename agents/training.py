@@ -72,6 +72,11 @@ def make_env(env_id: str, block: dict, seed: int):
     except (TypeError, ValueError) as exc:
         raise cfg.ConfigError(f"env_kwargs {kwargs} not accepted by {env_id}: {exc}") from exc
     venv.seed(seed)
+    k = block.get("frame_stack", 1)
+    if k > 1:
+        from .history import VecHistory
+
+        venv = VecHistory(venv, k)
     venv = VecMonitor(venv)
     norm = block.get("normalize", False)
     if norm:
@@ -174,7 +179,8 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
 
             meta["pretrain"] = warm_start(model, env, env_id, block["pretrain"], seed,
                                           block.get("env_kwargs", {}),
-                                          block.get("max_episode_steps"))
+                                          block.get("max_episode_steps"),
+                                          frame_stack=block.get("frame_stack", 1))
             _write_meta(run_dir, meta)
     total = block["n_timesteps"]
     remaining = total - model.num_timesteps
@@ -185,7 +191,8 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
         evaluator = SuccessEval(env_id, run_dir, ev.get("freq", max(total // 10, 1)),
                                 ev["n_episodes"], ev.get("profiles", ["nominal"]),
                                 block.get("env_kwargs", {}),
-                                at_start=resume is None and bool(block.get("pretrain")))
+                                at_start=resume is None and bool(block.get("pretrain")),
+                                frame_stack=block.get("frame_stack", 1))
         callbacks.append(evaluator)
     callbacks.append(Checkpoint(run_dir, block.get("checkpoint_freq", max(total // 10, 1)),
                                 save_replay_buffer))

@@ -4,8 +4,9 @@ task checks, metrics and observation for each vehicle, in one pass (numba).
 One function per vehicle (`_step_one`, `_observe_one`); `step`/`observe` loop over the
 vehicles on one core, `step_parallel` over all cores in blocks; `reset` starts new episodes.
 Python (`QuadCore`) only validates the action, draws the per-step noise and the reset draws
-from each vehicle's Generator, picks the vehicles to reset and builds the info dicts. Measured (README, "Speed"): the numpy version of this step ran 3,150
-single steps/s and 323 k vehicle-steps/s at N = 4096.
+from each vehicle's Generator, picks the vehicles to reset and builds the info dicts.
+Measured (README, "Speed"): the numpy version of this step ran 3,150 single steps/s and
+323 k vehicle-steps/s at N = 4096.
 
 Layouts of every array: `quad_env.envs.layout`. The formulas are documented in the env
 docstring (`quad_env.envs.quad_env`); the weights are here.
