@@ -68,7 +68,8 @@ class LearnedAgent:
         path = Path(path)
         if path.is_dir():
             folder = path / BEST if prefer_best and (path / BEST / MODEL).is_file() else path
-            model_path, run_dir = folder / MODEL, path
+            model_path = folder / MODEL
+            run_dir = path.parent if path.name == BEST and not (path / CONFIG).is_file() else path
         else:
             model_path = path
             run_dir = path.parent.parent if path.parent.name == BEST else path.parent

@@ -69,6 +69,30 @@ def test_tiny_run_writes_a_loadable_self_describing_folder_and_resumes(algo, tmp
     assert meta2["wall_clock_s"] > meta["wall_clock_s"]
 
 
+def test_frame_stack_run_warm_starts_trains_and_flies_on_raw_observations(tmp_path):
+    """frame_stack: 3 through train.py: the warm start, the normalisation statistics and the
+    model all see 3 observations side by side; the loaded agent stacks them itself."""
+    run = tmp_path / "run"
+    r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--n-timesteps", "512",
+              "--run-dir", str(run), "--set", *TINY["ppo"], "frame_stack=3",
+              "pretrain.timesteps=2000", "pretrain.epochs=1")
+    assert r.returncode == 0, r.stderr
+    d = gym_obs_dim("quad_env/Hover-v0")
+    agent = LearnedAgent.load(run, "quad_env/Hover-v0")
+    assert agent.frame_stack == 3 and agent.model.observation_space.shape == (3 * d,)
+    assert LearnedAgent.load(run / "best", "quad_env/Hover-v0").frame_stack == 3  # its config
+    assert agent.obs_norm.obs_rms.mean.shape == (3 * d,)
+    assert json.loads((run / "meta.json").read_text())["pretrain"]["samples"] == 2000
+    res = run_episodes(agent, "quad_env/Hover-v0", 2, max_episode_steps=50)
+    assert all(e["episode_steps"] <= 50 for e in res.episodes)
+
+
+def gym_obs_dim(env_id):
+    import gymnasium as gym
+
+    return gym.make(env_id).observation_space.shape[0]
+
+
 def test_sigint_leaves_a_loadable_checkpoint_and_a_resume_hint(tmp_path):
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -111,6 +135,9 @@ def test_bad_config_key_type_and_env_fail_with_their_names(tmp_path):
     r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(tmp_path / "c"),
               "--set", "env_kwargs.profile=stormy")
     assert r.returncode == 2 and "stormy" in r.stderr and "env_kwargs" in r.stderr
+    for bad_k in (0, 2.5):
+        with pytest.raises(cfg.ConfigError, match=f"frame_stack.*{bad_k}"):
+            cfg.load("ppo", "quad_env/Hover-v0", None, {"frame_stack": bad_k})
     with pytest.raises(cfg.ConfigError, match="eval.nope"):
         cfg.load("ppo", "quad_env/Hover-v0", None, {"eval": {"nope": 1}})
 

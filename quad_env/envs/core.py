@@ -9,6 +9,8 @@ single env seeded `s + i` draws.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from .. import dynamics, vehicles
@@ -41,6 +43,19 @@ NOISE_DIM = 16
 # drawn in blocks of RESET_BLOCK resets per vehicle (one Generator call per block, not per reset)
 RESET_DRAWS = 22
 RESET_BLOCK = 16
+
+
+@functools.cache
+def _info_plan(keys: tuple[str, ...]):
+    """For `info_dict`: the rows of `keys` (a slice where they are consecutive) and, within
+    them, the bool and the int keys with their positions."""
+    rows = [I_[k] for k in keys]
+    sel = (slice(rows[0], rows[-1] + 1) if rows == list(range(rows[0], rows[-1] + 1))
+           else np.array(rows))
+    bools = [k for k in keys if k in BOOL_KEYS]
+    ints = [k for k in keys if k in INT_KEYS]
+    return (sel, (tuple(bools), [keys.index(k) for k in bools]),
+            (tuple(ints), [keys.index(k) for k in ints]))
 
 
 class QuadCore:
@@ -310,14 +325,19 @@ class QuadCore:
     def info_dict(info: np.ndarray, keys=INFO_KEYS, rows=None) -> dict[str, np.ndarray]:
         """Info array (INFO_DIM, N) -> {key: (N,) array}, bool and int keys converted; with a
         mask `rows` of vehicles, the others are zero (summaries are set only where an episode
-        ended)."""
-        out = {}
-        for k in keys:
-            col = info[I_[k]]
-            if rows is not None:
-                col = np.where(rows, col, 0.0)
-            out[k] = col > 0.5 if k in BOOL_KEYS else (col.astype(np.int64) if k in INT_KEYS
-                                                        else col)
+        ended). A handful of array operations whatever the number of keys (one per key cost
+        40 us per step at N = 4096)."""
+        sel, bools, ints = _info_plan(tuple(keys))
+        block = info[sel]
+        if rows is not None:
+            block = np.where(rows, block, 0.0)
+        out = dict(zip(keys, block, strict=True))  # views of the rows
+        if bools[0]:
+            for k, col in zip(bools[0], block[bools[1]] > 0.5, strict=True):
+                out[k] = col
+        if ints[0]:
+            for k, col in zip(ints[0], block[ints[1]].astype(np.int64), strict=True):
+                out[k] = col
         return out
 
     def observe_now(self, mask: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
