@@ -38,13 +38,20 @@ quad_env/Circle-v0:
 
 quad_env/Maneuver-v0:
   <<: *base
-  n_timesteps: !!float 2e7
-  learning_rate: !!float 3e-4   # fine-tuning the warm start: gentler than the base 5e-4
+  # 2.5 M steps: the best evaluation of a 10 M-step run came at 2.5 M (100 % / 62 % over 50
+  # episodes per profile); after 5 M it had collapsed (0 %)
+  n_timesteps: !!float 2.5e6
+  learning_rate: !!float 1e-4   # fine-tuning the warm start: gentle (3e-4 lost it within 2.5 M)
   max_episode_steps: 1750  # 35 s: an episode from t = 0 reaches the 32 s touchdown
+  # memory (agents/history.py): the last 8 observations (160 ms). The touchdown bound (1 cm/s)
+  # is the size of the velocity noise; averaging is what a filter does. Measured on the 50
+  # perturbed benchmark episodes: warm start alone 54 % (memoryless: the shipped policy of
+  # 2026-12-16 scored 28 %)
+  frame_stack: 8
   policy_kwargs:
     net_arch: {pi: [64, 64], vf: [128, 128]}
     activation_fn: tanh
-    log_std_init: -2.5    # around a warm-started mean, less noise than from scratch
+    log_std_init: -3.0    # around a warm-started mean, less noise than from scratch
   # PPO from scratch: 0 % success in three runs of 25-30 M steps (takeoff and landing are rare
   # events); so the policy first imitates the feedback baseline (agents/pretrain.py)
   pretrain: {agent: feedback, timesteps: !!float 1e6, epochs: 20, action_noise: 0.03}
@@ -52,5 +59,5 @@ quad_env/Maneuver-v0:
   # random start times and updating normalisation statistics PPO lost the warm start, RMSE
   # 2 m after 2.5 M steps; with t = 0 starts and frozen statistics, 0.05 m)
   env_kwargs: {profile: perturbed, random_start_time: false}
-  eval: {freq: 2500000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 2000000
+  eval: {freq: 1250000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 500000
