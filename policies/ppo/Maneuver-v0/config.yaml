@@ -13,7 +13,7 @@ config:
   n_steps: 128
   batch_size: 2048
   n_epochs: 5
-  learning_rate: 0.0003
+  learning_rate: 0.0001
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
@@ -28,21 +28,22 @@ config:
       - 128
       - 128
     activation_fn: tanh
-    log_std_init: -2.5
+    log_std_init: -3.0
   env_kwargs:
     profile: perturbed
     random_start_time: false
   eval:
-    freq: 2500000
+    freq: 1250000
     n_episodes: 16
     profiles:
     - nominal
     - perturbed
-  n_timesteps: 20000000
+  n_timesteps: 2500000
   max_episode_steps: 1750
+  frame_stack: 8
   pretrain:
     agent: feedback
     timesteps: 1000000.0
     epochs: 20
     action_noise: 0.03
-  checkpoint_freq: 2000000
+  checkpoint_freq: 500000
