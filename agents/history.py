@@ -88,10 +88,12 @@ class VecHistory(VecEnvWrapper):
 
     def step_wait(self):
         obs, reward, done, infos = self.venv.step_wait()
-        final = np.zeros_like(obs)
-        for i in np.flatnonzero(done):
-            final[i] = infos[i]["terminal_observation"]
-        stacked, last = self.history.push(obs, done, final if done.any() else None)
+        final = None
+        if done.any():
+            final = np.zeros_like(obs)
+            for i in np.flatnonzero(done):
+                final[i] = infos[i]["terminal_observation"]
+        stacked, last = self.history.push(obs, done, final)
         for i in np.flatnonzero(done):
             infos[i]["terminal_observation"] = last[i]
         return stacked.copy(), reward, done, infos

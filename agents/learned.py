@@ -45,9 +45,9 @@ class LearnedAgent:
             rows = obs.reshape(1, -1) if single else obs
             if isinstance(state, FrameStack):
                 history = state
-                starts = None if episode_start is None else np.asarray(episode_start, bool)
-                stacked, _ = history.push(rows, starts.reshape(-1) if starts is not None
-                                          else None)
+                starts = (None if episode_start is None
+                          else np.asarray(episode_start, dtype=bool).reshape(-1))
+                stacked, _ = history.push(rows, starts)
             else:
                 history = FrameStack(self.frame_stack)
                 stacked = history.reset(rows)
