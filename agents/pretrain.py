@@ -118,6 +118,23 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
     return out
 
 
+#: Rows per pass over the collected samples. The full-size float64 temporaries of one pass took
+#: 20 GB for a million 16-frame Maneuver observations (a 4 GB float32 array): out of memory.
+CHUNK = 1 << 16
+
+
+def _mean_var(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-column mean and variance of the rows of `x` in float64, a chunk at a time."""
+    total = np.zeros(x.shape[1])
+    for s in range(0, len(x), CHUNK):
+        total += x[s:s + CHUNK].sum(axis=0, dtype=np.float64)
+    mean = total / len(x)
+    sq = np.zeros(x.shape[1])
+    for s in range(0, len(x), CHUNK):
+        sq += np.square(x[s:s + CHUNK] - mean).sum(axis=0)
+    return mean, sq / len(x)
+
+
 def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
                max_episode_steps: int | None, log=print, frame_stack: int = 1) -> dict:
     """Behaviour-clone `spec["agent"]` into `model` (SB3 PPO or SAC) in place; returns stats."""
@@ -140,13 +157,12 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
         del demo
     norm = env if isinstance(env, VecNormalize) else None
     if norm is not None and norm.norm_obs:
-        norm.obs_rms.mean = obs.mean(axis=0).astype(np.float64)
-        norm.obs_rms.var = obs.var(axis=0).astype(np.float64)
+        norm.obs_rms.mean, norm.obs_rms.var = _mean_var(obs)
         norm.obs_rms.count = float(len(obs))
         norm.training = False  # frozen from here on (module docstring)
-        x = norm.normalize_obs(obs)
-    else:
-        x = obs
+        for s in range(0, len(obs), CHUNK):  # in place: normalize_obs computes in float64
+            obs[s:s + CHUNK] = norm.normalize_obs(obs[s:s + CHUNK])
+    x = obs
     policy = model.policy
     policy.set_training_mode(True)
     xt = torch.as_tensor(x, dtype=torch.float32)

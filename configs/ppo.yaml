@@ -42,7 +42,7 @@ quad_env/Maneuver-v0:
   # episodes per profile); after 5 M it had collapsed (0 %)
   n_timesteps: !!float 2.5e6
   learning_rate: !!float 1e-4   # fine-tuning the warm start: gentle (3e-4 lost it within 2.5 M)
-  max_episode_steps: 1750  # 35 s: an episode from t = 0 reaches the 32 s touchdown
+  max_episode_steps: 2000  # 40 s: an episode from t = 0 reaches the 37 s touchdown
   # memory (agents/history.py): the last 8 observations (160 ms). The touchdown bound (1 cm/s)
   # is the size of the velocity noise; averaging is what a filter does. Measured on the 50
   # perturbed benchmark episodes: warm start alone 54 % (memoryless: the shipped policy of

@@ -43,7 +43,7 @@ quad_env/Maneuver-v0:
   # demonstrations in the replay buffer (below) crashed every episode at 1.2 s. best/ keeps the
   # warm start (evaluated before the first update), which these 100,000 steps do not beat.
   n_timesteps: !!float 1e5
-  max_episode_steps: 1750  # 35 s: an episode from t = 0 reaches the 32 s touchdown
+  max_episode_steps: 2000  # 40 s: an episode from t = 0 reaches the 37 s touchdown
   learning_starts: 0       # the warm start fills the replay buffer with demonstrations
   target_entropy: -6.0     # about std 0.05 per rotor (the default -4 doubles it)
   ent_coef: auto_0.01      # start the temperature low: at 1 its entropy bonus swamps the reward

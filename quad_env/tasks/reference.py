@@ -211,15 +211,21 @@ class PiecewisePolynomial(Reference):
 
 
 #: Touchdown target speed of the landing flare [m/s] (goal: <= 0.01 m/s, report II.C.3).
-FLARE_SPEED = 0.004
-FLARE_HEIGHT = 0.02  # [m] where the flare's constant slow descent begins
+#: A tenth of the bound, not half of it: a vehicle touches down at the first moment its height
+#: reaches zero, which is more likely while its vertical velocity fluctuates downwards, so the
+#: touchdown speeds are the fluctuation (std s) weighted by speed, about v p(v) around the
+#: mean descent speed. With the perturbed profile's noise, s = 0.57 cm/s for the feedback
+#: baseline in the last 2 s: that predicts 61 % of touchdowns within 1 cm/s at a 4 mm/s flare
+#: and 75 % at 1 mm/s; measured on 150 episodes (seeds 0-149): 55 % and 74 %.
+FLARE_SPEED = 0.001
+FLARE_HEIGHT = 0.01  # [m] where the flare's constant slow descent begins (10 s above it)
 
 
 def maneuver_reference(line_length: float = 5.0, altitude: float = 1.0) -> PiecewisePolynomial:
     """Performance goal 3: spin-up, takeoff to 1 m, 5 m along +x, stop, yaw +90 deg, 5 m along
     +y, stop, descend with a flare that reaches the ground at FLARE_SPEED.
 
-    Lines take 5 s (average 1 m/s, peak 2.46 m/s); total 32.0 s.
+    Lines take 5 s (average 1 m/s, peak 2.46 m/s); total 37.0 s.
     """
     a, d = altitude, line_length
     half = 0.5 * np.pi
