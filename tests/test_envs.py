@@ -327,7 +327,7 @@ def _land_from(t0: float) -> dict:
 
 
 def test_landing_ahead_of_the_reference_does_not_pay():
-    """The landing bonus counts from the reference's touchdown (32 s) and fades out for
+    """The landing bonus counts from the reference's touchdown (37 s) and fades out for
     earlier touchdowns: nothing 4 s early, half 1 s early, all of it on time. (Each vehicle
     touches down 0.4 s after its start, at 5 mm/s.)"""
     t_ref = make("quad_env/Maneuver-v0").unwrapped.core.task.reference.starts[-1]

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from quad_env.tasks.reference import FLARE_SPEED, Circle, SetPoint, maneuver_reference
+from quad_env.tasks.tasks import ManeuverTask
 
 
 def _numeric_derivative_errors(ref, t_end, n=40001):
@@ -43,7 +44,9 @@ def test_maneuver_reference_waypoints_and_soft_touchdown():
     np.testing.assert_allclose(ends["line_2"].pos[0], [5, 5, 1], atol=1e-12)
     np.testing.assert_allclose(ends["flare"].pos[0], [5, 5, 0], atol=1e-12)
     assert ends["flare"].vel[0, 2] == pytest.approx(-FLARE_SPEED)
-    assert FLARE_SPEED <= 0.01
+    # the report's bound is 1 cm/s; the flare aims at a tenth of it (why: FLARE_SPEED)
+    assert FLARE_SPEED <= 0.1 * ManeuverTask.touchdown_speed_max
+    assert ManeuverTask.touchdown_speed_max == 0.01
     i1 = names.index("line_1")
     assert 5.0 / (m.starts[i1 + 1] - m.starts[i1]) == pytest.approx(1.0)  # average 1 m/s
     assert m.duration < 60.0

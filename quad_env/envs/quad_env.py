@@ -52,10 +52,10 @@ ENV_DOC = """
     position = (exp(-|e_p| / 0.25 m) + exp(-|e_p| / 0.05 m)) / 2, velocity = 0.3 exp(-|e_v| / 0.5 m/s),
     heading = 0.2 exp(-|e_yaw| / 0.35 rad) + 0.1 (1 + cos e_yaw), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
     effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash;
-    Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 32 s) to 60 s), q =
-    exp(-max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2), ramp = clip(1 - (32 s - t) / 2 s, 0, 1):
+    Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 37 s) to 60 s), q =
+    exp(-max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2), ramp = clip(1 - (37 s - t) / 2 s, 0, 1):
     landing softly is worth as much as flying on, and landing ahead of the reference's
-    touchdown (32 s) pays less, nothing from 2 s early. Every non-terminal step is worth at
+    touchdown (37 s) pays less, nothing from 2 s early. Every non-terminal step is worth at
     least 0.1, so crashing early never pays.
 
     ## Starting State
@@ -64,7 +64,7 @@ ENV_DOC = """
     `start_spread` s > 0 (profile `perturbed`: 1) airborne starts are offset uniformly by
     +/-0.2 s m in position, +/-0.2 s m/s in velocity, +/-10 s deg roll and pitch, +/-15 s deg
     yaw, +/-0.3 s rad/s body rates. `random_start_time=True` starts at a uniformly drawn time
-    of the reference on the control grid (Maneuver: its 32 s; Circle: the lead-in and one lap):
+    of the reference on the control grid (Maneuver: its 37 s; Circle: the lead-in and one lap):
     the training curriculum. (The reference is tabulated per control step; times are k dt.)
 
     ## Episode End
@@ -96,12 +96,18 @@ ENV_DOC = """
     ## Version History
     - v0: initial release. Changed before the first Maneuver policy that succeeds: the landing
       bonus counted from the touchdown time itself, which paid for landing early (it now counts
-      from the reference's touchdown at 32 s and fades out for earlier touchdowns), and its
+      from the reference's touchdown and fades out for earlier touchdowns), and its
       quality was exp(-max(v_td - 0.01, 0) / 0.05). Random start times lie on the control
       grid; the effort term uses the clipped action. The default `substeps` went from 2 to 1:
       measured with the feedback baseline, one RK4 step per 20 ms stays within 1.5e-7 m of 8
       substeps over a whole nominal Maneuver (2 substeps: 9e-9 m), and the second substep
       cost a third of the env step (the shipped policies, trained with 2, were re-evaluated).
+      The Maneuver reference's landing flare went from 4 mm/s (from 2 cm) to 1 mm/s (from
+      1 cm), so the reference touches down at 37 s instead of 32 s: the touchdown happens when
+      the height first reaches zero, more often during a downward fluctuation of the vertical
+      speed, so a slower mean descent leaves more touchdowns within 1 cm/s (measured with the
+      feedback baseline in `perturbed`, 150 episodes: 55 % -> 74 %; the Maneuver policies
+      were retrained).
 """
 
 
