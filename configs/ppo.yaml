@@ -38,16 +38,16 @@ quad_env/Circle-v0:
 
 quad_env/Maneuver-v0:
   <<: *base
-  # 2.5 M steps: the best evaluation of a 10 M-step run came at 2.5 M (100 % / 62 % over 50
-  # episodes per profile); after 5 M it had collapsed (0 %)
   n_timesteps: !!float 2.5e6
-  learning_rate: !!float 1e-4   # fine-tuning the warm start: gentle (3e-4 lost it within 2.5 M)
+  # fine-tuning the warm start gently: with 16 frames, 1e-4 fell from 69 % to 50 % perturbed
+  # (16 episodes) by 1.25 M steps and stayed there; 3e-5 held 59 to 78 % (32 episodes), best at
+  # 1.875 M. (With 8 frames and the 4 mm/s flare, 3e-4 lost the warm start within 2.5 M.)
+  learning_rate: !!float 3e-5
   max_episode_steps: 2000  # 40 s: an episode from t = 0 reaches the 37 s touchdown
-  # memory (agents/history.py): the last 8 observations (160 ms). The touchdown bound (1 cm/s)
-  # is the size of the velocity noise; averaging is what a filter does. Measured on the 50
-  # perturbed benchmark episodes: warm start alone 54 % (memoryless: the shipped policy of
-  # 2026-12-16 scored 28 %)
-  frame_stack: 8
+  # memory (agents/history.py): the last 16 observations (320 ms). The touchdown bound
+  # (1 cm/s) is the size of the velocity noise; averaging is what a filter does. Warm start
+  # alone, 100 perturbed episodes (seeds 0-99): 67 % with 16 frames; with 8, PPO's best was 65 %
+  frame_stack: 16
   policy_kwargs:
     net_arch: {pi: [64, 64], vf: [128, 128]}
     activation_fn: tanh
@@ -59,5 +59,7 @@ quad_env/Maneuver-v0:
   # random start times and updating normalisation statistics PPO lost the warm start, RMSE
   # 2 m after 2.5 M steps; with t = 0 starts and frozen statistics, 0.05 m)
   env_kwargs: {profile: perturbed, random_start_time: false}
-  eval: {freq: 1250000, n_episodes: 16, profiles: [nominal, perturbed]}
+  # 32 episodes per profile: the evaluation picks best/, and 16 leave it to luck (a checkpoint
+  # at 66 % on 32 episodes scored 52 % on 50 others)
+  eval: {freq: 625000, n_episodes: 32, profiles: [nominal, perturbed]}
   checkpoint_freq: 500000

@@ -2,7 +2,12 @@ algo: ppo
 env_id: quad_env/Maneuver-v0
 seed: 0
 conf_file: /work/main/configs/ppo.yaml
-overrides: {}
+overrides:
+  frame_stack: 16
+  learning_rate: 3.0e-05
+  eval:
+    freq: 625000
+    n_episodes: 32
 config:
   policy: MlpPolicy
   n_envs: 64
@@ -13,7 +18,7 @@ config:
   n_steps: 128
   batch_size: 2048
   n_epochs: 5
-  learning_rate: 0.0001
+  learning_rate: 3.0e-05
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
@@ -33,14 +38,14 @@ config:
     profile: perturbed
     random_start_time: false
   eval:
-    freq: 1250000
-    n_episodes: 16
+    freq: 625000
+    n_episodes: 32
     profiles:
     - nominal
     - perturbed
   n_timesteps: 2500000
-  max_episode_steps: 1750
-  frame_stack: 8
+  max_episode_steps: 2000
+  frame_stack: 16
   pretrain:
     agent: feedback
     timesteps: 1000000.0

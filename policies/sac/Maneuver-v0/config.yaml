@@ -35,7 +35,7 @@ config:
     - nominal
     - perturbed
   n_timesteps: 100000
-  max_episode_steps: 1750
+  max_episode_steps: 2000
   target_entropy: -6.0
   pretrain:
     agent: feedback
