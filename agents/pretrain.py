@@ -123,16 +123,19 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
 CHUNK = 1 << 16
 
 
-def _mean_var(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-column mean and variance of the rows of `x` in float64, a chunk at a time."""
-    total = np.zeros(x.shape[1])
-    for s in range(0, len(x), CHUNK):
-        total += x[s:s + CHUNK].sum(axis=0, dtype=np.float64)
-    mean = total / len(x)
-    sq = np.zeros(x.shape[1])
-    for s in range(0, len(x), CHUNK):
-        sq += np.square(x[s:s + CHUNK] - mean).sum(axis=0)
-    return mean, sq / len(x)
+def fit_and_normalize(norm, obs: np.ndarray) -> None:
+    """Set the VecNormalize `norm`'s observation statistics to the mean and variance of the rows
+    of `obs` (float64 sums), freeze them and normalise `obs` in place, a chunk at a time."""
+    total, sq = np.zeros(obs.shape[1]), np.zeros(obs.shape[1])
+    for s in range(0, len(obs), CHUNK):
+        total += obs[s:s + CHUNK].sum(axis=0, dtype=np.float64)
+    mean = total / len(obs)
+    for s in range(0, len(obs), CHUNK):
+        sq += np.square(obs[s:s + CHUNK] - mean).sum(axis=0)
+    norm.obs_rms.mean, norm.obs_rms.var, norm.obs_rms.count = mean, sq / len(obs), float(len(obs))
+    norm.training = False  # frozen from here on (module docstring)
+    for s in range(0, len(obs), CHUNK):  # normalize_obs computes in float64
+        obs[s:s + CHUNK] = norm.normalize_obs(obs[s:s + CHUNK])
 
 
 def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
@@ -157,11 +160,7 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
         del demo
     norm = env if isinstance(env, VecNormalize) else None
     if norm is not None and norm.norm_obs:
-        norm.obs_rms.mean, norm.obs_rms.var = _mean_var(obs)
-        norm.obs_rms.count = float(len(obs))
-        norm.training = False  # frozen from here on (module docstring)
-        for s in range(0, len(obs), CHUNK):  # in place: normalize_obs computes in float64
-            obs[s:s + CHUNK] = norm.normalize_obs(obs[s:s + CHUNK])
+        fit_and_normalize(norm, obs)
     x = obs
     policy = model.policy
     policy.set_training_mode(True)

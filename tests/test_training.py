@@ -167,6 +167,28 @@ def test_warm_start_imitates_the_feedback_baseline():
         cfg.load("ppo", "quad_env/Hover-v0", None, {"pretrain": {"agent": "oracle"}})
 
 
+def test_warm_start_statistics_in_chunks_equal_the_whole_sample(monkeypatch):
+    """The warm start fits and applies the normalisation a chunk at a time (16-frame Maneuver
+    data ran out of memory in one pass): same statistics and normalised rows as one pass."""
+    from agents import pretrain
+    from agents.training import make_env
+
+    env = make_env("quad_env/Hover-v0", cfg.load("ppo", "quad_env/Hover-v0", None,
+                                                 {"n_envs": 2}), 0)
+    rng = np.random.default_rng(0)
+    obs = (rng.normal(3.0, 2.0, (2500, env.observation_space.shape[0]))
+           * rng.uniform(0.01, 10.0, env.observation_space.shape[0])).astype(np.float32)
+    whole = obs.astype(np.float64)
+    monkeypatch.setattr(pretrain, "CHUNK", 1000)  # three chunks, the last one partial
+    pretrain.fit_and_normalize(env, obs)
+    np.testing.assert_allclose(env.obs_rms.mean, whole.mean(axis=0), rtol=1e-12)
+    np.testing.assert_allclose(env.obs_rms.var, whole.var(axis=0), rtol=1e-9)
+    assert env.obs_rms.count == 2500 and not env.training
+    expect = np.clip((whole - whole.mean(axis=0)) / np.sqrt(whole.var(axis=0) + env.epsilon),
+                     -env.clip_obs, env.clip_obs)
+    np.testing.assert_allclose(obs, expect, rtol=1e-5, atol=1e-6)
+
+
 def test_sac_warm_start_fits_the_actor_and_both_critics():
     """SAC: the actor imitates the agent, both critics move to the returns, the target
     critics start equal to them (so the first TD targets agree with the fitted values), and
