@@ -20,8 +20,8 @@ import time
 
 import numpy as np
 
-from agents.evaluation import run_episodes
 from agents.analytic import AGENTS
+from agents.evaluation import run_episodes
 from agents.learned import LearnedAgent
 from agents.loading import POLICY_DIR, load_agent
 
@@ -77,6 +77,7 @@ def measure(agent, env_id: str, episodes: int, seed: int) -> tuple[list[float], 
             td = (f"{v.mean():.4f} / {np.percentile(v, 90):.4f} / {v.max():.4f} "
                   f"({v.size} touchdowns)") if v.size else "no touchdown"
     return rates, td
+
 
 if __name__ == "__main__":
     main()
