@@ -161,10 +161,9 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
     norm = env if isinstance(env, VecNormalize) else None
     if norm is not None and norm.norm_obs:
         fit_and_normalize(norm, obs)
-    x = obs
     policy = model.policy
     policy.set_training_mode(True)
-    xt = torch.as_tensor(x, dtype=torch.float32)
+    xt = torch.as_tensor(obs, dtype=torch.float32)  # normalised in place, if configured
     yt = torch.as_tensor(act, dtype=torch.float32)
     et = torch.as_tensor(executed, dtype=torch.float32)
     rt = torch.as_tensor(ret, dtype=torch.float32)
