@@ -11,6 +11,7 @@ from gymnasium.utils.env_checker import check_env
 import quad_env
 from quad_env.envs import QuadEnv, QuadVectorEnv, SB3VecEnv
 from quad_env.envs.core import R_MAX
+from quad_env.envs.layout import BOOL_KEYS, INT_KEYS, STEP_KEYS, SUMMARY_KEYS
 
 IDS = list(quad_env.ENVS)
 
@@ -98,13 +99,23 @@ def test_make_vec_is_native_and_equals_single_envs(env_id):
         for i, e in enumerate(singles):
             o, r, te, tr, info = e.step(acts[k, i])
             assert r == vr[i] and te == vte[i] and tr == vtr[i]
+            for key in STEP_KEYS:  # every step: the same values, masked in
+                assert vinfo[key][i] == info[key] and vinfo["_" + key][i], key
             if te or tr:
                 resets += 1
                 np.testing.assert_array_equal(vinfo["final_obs"][i], o)
-                assert vinfo["is_success"][i] == info["is_success"]
+                for key in SUMMARY_KEYS:  # the episode summary, only where one ended
+                    assert vinfo[key][i] == info[key] and vinfo["_" + key][i], key
                 o, _ = e.reset()
+            else:
+                assert not any(vinfo.get("_" + key, np.zeros(n, bool))[i]
+                               for key in SUMMARY_KEYS)
             np.testing.assert_array_equal(vobs[i], o)
+        if vte.any() or vtr.any():
+            dtypes = {key: vinfo[key].dtype for key in STEP_KEYS + SUMMARY_KEYS}
     assert resets >= n  # autoresets were exercised
+    assert all(dtypes[key] == np.dtype(bool) for key in BOOL_KEYS)
+    assert all(dtypes[key] == np.dtype(np.int64) for key in INT_KEYS)
 
 
 def test_action_map_hover_bounds_and_clipping():
@@ -134,6 +145,14 @@ def test_bad_actions_raise_with_the_value(bad):
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(bad.astype(np.float32))
+
+
+@pytest.mark.parametrize("dtype", [bool, complex, object])
+def test_non_real_actions_raise_with_the_dtype(dtype):
+    env = make("quad_env/Hover-v0").unwrapped
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match=f"dtype {np.dtype(dtype)}"):
+        env.step(np.zeros(4, dtype))
 
 
 def test_rotor_speed_action_type():

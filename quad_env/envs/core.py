@@ -47,15 +47,23 @@ RESET_BLOCK = 16
 
 @functools.cache
 def _info_plan(keys: tuple[str, ...]):
-    """For `info_dict`: the rows of `keys` (a slice where they are consecutive) and, within
-    them, the bool and the int keys with their positions."""
+    """For `info_dict`: the rows of `keys` (a slice where they are consecutive) and the runs of
+    consecutive bool keys and of int keys, each as (keys, slice of positions in `keys`)."""
     rows = [I_[k] for k in keys]
     sel = (slice(rows[0], rows[-1] + 1) if rows == list(range(rows[0], rows[-1] + 1))
            else np.array(rows))
-    bools = [k for k in keys if k in BOOL_KEYS]
-    ints = [k for k in keys if k in INT_KEYS]
-    return (sel, (tuple(bools), [keys.index(k) for k in bools]),
-            (tuple(ints), [keys.index(k) for k in ints]))
+
+    def runs(kind):
+        out, start = [], None
+        for j, k in enumerate((*keys, None)):
+            if k is not None and k in kind:
+                start = j if start is None else start
+            elif start is not None:
+                out.append((keys[start:j], slice(start, j)))
+                start = None
+        return tuple(out)
+
+    return sel, runs(BOOL_KEYS), runs(INT_KEYS)
 
 
 class QuadCore:
@@ -136,6 +144,7 @@ class QuadCore:
         self.draws = np.zeros((n, RESET_BLOCK, RESET_DRAWS))
         self.draws_idx = np.full(n, RESET_BLOCK)
         self._no_noise = np.zeros((n, NOISE_DIM))
+        self._everyone = np.ones(n, dtype=bool)
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
         self._step = kernels.step_parallel if n >= dynamics.PARALLEL_MIN_VEHICLES else kernels.step
@@ -143,7 +152,8 @@ class QuadCore:
         self._ends = self._rows(ends)
         self._k_hi = 0  # no vehicle's reference index exceeds this
         span = task.reference.start_span if self.random_start_time else 0.0
-        self._tabulate(int(np.ceil((span + 2 * task.duration_s) / self.dt)) + 1)
+        self._span_steps = span / self.dt  # start rows: floor(uniform draw * this)
+        self._tabulate(int(np.ceil((span + 2 * task.duration_s) / self.dt)) + 1)  # covers them
         self.vb[:, V_TOUCHDOWN] = np.nan
         self.vb[:, V_ACC:V_ACC + checks.A_DIM] = checks.A_FRESH
         self.vb[:, V_DECAY] = dynamics.kernels.motor_decay(self.packed[0], self.dt / substeps)
@@ -245,10 +255,10 @@ class QuadCore:
         if a.shape != want and not (self.n == 1 and a.shape == (4,)):
             raise ValueError(f"action must have shape {want[1:] if self.n == 1 else want}, "
                              f"got {a.shape}")
-        if not np.issubdtype(a.dtype, np.number):
-            raise ValueError(f"action must be numeric, got dtype {a.dtype}")
+        if a.dtype.kind not in "fiu":
+            raise ValueError(f"action must be real numbers (float or int), got dtype {a.dtype}")
         a = np.ascontiguousarray(a.reshape(want), dtype=np.float64)
-        if not np.isfinite(a).all():
+        if not kernels.all_finite(a):
             raise ValueError(f"action must be finite, got {a.tolist()}")
         return a
 
@@ -266,37 +276,34 @@ class QuadCore:
         idx = np.flatnonzero(mask)
         if idx.size == 0:
             return
-        for i in idx[self.draws_idx[idx] >= RESET_BLOCK]:  # each from its own Generator
-            self.draws[i] = self.rngs[i].random((RESET_BLOCK, RESET_DRAWS))
-            self.draws_idx[i] = 0
-        x = self.draws[idx, self.draws_idx[idx]]
-        self.draws_idx[idx] += 1
-        span = self.task.reference.start_span if self.random_start_time else 0.0
-        k0 = np.floor(x[:, 0] * span / self.dt).astype(np.int64)  # on the control grid
-        self._ensure_table(int(k0.max()) + 1)
-        kernels.reset(idx, k0, x, self.ref[0], self.rc, self.packed, self.packed_all, self.state,
-                      self.vb, self.delay)
-        self._k_hi = max(self._k_hi, int(k0.max()))
+        empty = self.draws_idx[idx] >= RESET_BLOCK
+        if empty.any():
+            for i in idx[empty]:  # each from its own Generator
+                self.draws[i] = self.rngs[i].random((RESET_BLOCK, RESET_DRAWS))
+                self.draws_idx[i] = 0
+        k0 = kernels.reset(idx, self.draws, self.draws_idx, self._span_steps, self.ref[0],
+                           self.rc, self.packed, self.packed_all, self.state, self.vb, self.delay)
+        self._k_hi = max(self._k_hi, k0)
 
     # ---- per-step noise ----------------------------------------------------------------------
     def _noise(self, mask: np.ndarray | None = None) -> np.ndarray:
         """(N, NOISE_DIM) standard normal draws for this step, per vehicle from its own
         Generator; only the vehicles in `mask` (default all) draw, the other rows are zero."""
-        take = np.ones(self.n, dtype=bool) if mask is None else mask
+        take = self._everyone if mask is None else np.asarray(mask, dtype=bool)
         empty = take & (self.noise_idx >= NOISE_BLOCK)
-        for i in np.flatnonzero(empty):
-            self.noise[i] = self.rngs[i].standard_normal((NOISE_BLOCK, NOISE_DIM))
-        self.noise_idx[empty] = 0
-        out = self.noise[np.arange(self.n), np.minimum(self.noise_idx, NOISE_BLOCK - 1)]
-        out[~take] = 0.0
-        self.noise_idx[take] += 1
+        if empty.any():
+            for i in np.flatnonzero(empty):
+                self.noise[i] = self.rngs[i].standard_normal((NOISE_BLOCK, NOISE_DIM))
+                self.noise_idx[i] = 0
+        out = np.empty((self.n, NOISE_DIM))
+        kernels.take_noise(self.noise, self.noise_idx, take, out)
         return out
 
     # ---- step --------------------------------------------------------------------------------
     def set_time_limit(self, max_steps: int | None, summary_every_step: bool) -> None:
         """Truncate episodes after `max_steps` (None: never; the single env leaves it to
-        gymnasium's TimeLimit) and compute the summary columns every step or only at the end
-        of an episode (the vector env reads them only there)."""
+        gymnasium's TimeLimit) and compute the summary rows every step or only at the end of an
+        episode (the vector env reads them only there)."""
         if max_steps is not None and (int(max_steps) != max_steps or max_steps < 1):
             raise ValueError(f"max_episode_steps must be a positive integer, got {max_steps!r}")
         self.ec[E_MAX_STEPS] = 0 if max_steps is None else int(max_steps)
@@ -322,22 +329,24 @@ class QuadCore:
         return obs, reward, term, trunc, info
 
     @staticmethod
-    def info_dict(info: np.ndarray, keys=INFO_KEYS, rows=None) -> dict[str, np.ndarray]:
-        """Info array (INFO_DIM, N) -> {key: (N,) array}, bool and int keys converted; with a
-        mask `rows` of vehicles, the others are zero (summaries are set only where an episode
-        ended). A handful of array operations whatever the number of keys (one per key cost
-        40 us per step at N = 4096)."""
+    def info_dict(info: np.ndarray, keys=INFO_KEYS, where=None) -> dict[str, np.ndarray]:
+        """Info array (INFO_DIM, N) -> {key: (N,) array}, bool and int keys converted; with
+        `where`, indices of the vehicles whose rows are set, the others are zero (summaries
+        are set only where an episode ended). One array operation per run of consecutive bool
+        or int keys (the layout keeps them together), whatever the number of keys: one per
+        key cost 40 us per step at N = 4096, fancy indexing 40 us at N = 64. Zeroing the
+        unset summaries in the compiled step instead cost 40 ns per vehicle-step."""
         sel, bools, ints = _info_plan(tuple(keys))
         block = info[sel]
-        if rows is not None:
-            block = np.where(rows, block, 0.0)
+        if where is not None:
+            full = np.zeros_like(block)
+            full[:, where] = block[:, where]
+            block = full
         out = dict(zip(keys, block, strict=True))  # views of the rows
-        if bools[0]:
-            for k, col in zip(bools[0], block[bools[1]] > 0.5, strict=True):
-                out[k] = col
-        if ints[0]:
-            for k, col in zip(ints[0], block[ints[1]].astype(np.int64), strict=True):
-                out[k] = col
+        for ks, pos in bools:
+            out.update(zip(ks, block[pos] > 0.5, strict=True))
+        for ks, pos in ints:
+            out.update(zip(ks, block[pos].astype(np.int64), strict=True))
         return out
 
     def observe_now(self, mask: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:

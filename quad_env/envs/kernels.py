@@ -17,7 +17,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import literal_unroll, njit, prange
 
 from ..dynamics import kernels as dyn
 from ..dynamics.layout import (P_INV_I, P_INV_MASS, P_IXX, P_KM, P_KT, P_MASS, P_TAU,
@@ -60,7 +60,10 @@ I_T, I_POS_ERR, I_YAW_ERR, I_PHASE = I_["t"], I_["pos_err"], I_["yaw_err"], I_["
 I_TD, I_TD_SPEED, I_CRASHED, I_LANDED = (I_["touchdown"], I_["touchdown_speed"], I_["crashed"],
                                          I_["landed"])
 I_R0 = I_["reward_position"]  # the 7 reward components follow in REWARD_KEYS order
-I_SUCCESS = I_["is_success"]
+(I_SUCCESS, I_RMSE, I_MAX_ERR, I_MAX_HEAD, I_ENERGY, I_BATTERY, I_HAS_TD, I_TD_FINAL, I_RETURN,
+ I_STEPS) = (I_[k] for k in ("is_success", "pos_rmse", "max_pos_err", "max_heading_err_deg",
+                             "energy_wh", "battery_fraction", "has_touchdown",
+                             "touchdown_speed_final", "episode_return", "episode_steps"))
 
 # The dynamics' floating-point flags (the dynamics are inlined here and must match rollout).
 _FLAGS = dict(cache=True, error_model="numpy", fastmath=dyn.FASTMATH)
@@ -69,6 +72,13 @@ jit = njit(**_FLAGS)
 # (measured: 270 ns of 990 per vehicle-step before inlining).
 inline = njit(inline="always", **_FLAGS)
 jit_parallel = njit(parallel=True, **_FLAGS)
+
+
+@inline
+def _put(obs, i, j, v, obs_lo):
+    """obs[i, j] = v clipped into the Box. Clipping before the rounding to float32 gives the
+    same value as after it: the bounds are float32 numbers and rounding is monotonic."""
+    obs[i, j] = min(max(v, obs_lo[j]), -obs_lo[j])
 
 
 @inline
@@ -95,30 +105,30 @@ def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, 
             rot[0], rot[1], rot[2], rot[3], rot[4], rot[5], rot[6], rot[7], rot[8],
             s[10] + rn0, s[11] + rn1, s[12] + rn2)
     j = 0
-    for v in vals:
-        obs[i, j] = v
+    for v in literal_unroll(vals):
+        _put(obs, i, j, v, obs_lo)
         j += 1
     w_max = ec[E_W_MAX]
     for r in range(4):
-        obs[i, j] = w[r] / w_max * 2.0 - 1.0
+        _put(obs, i, j, w[r] / w_max * 2.0 - 1.0, obs_lo)
         j += 1
-    obs[i, j] = yaw_err[1]  # sin, cos of the yaw error
-    obs[i, j + 1] = yaw_err[0]
-    obs[i, j + 2] = vb[i, V_ERR_AVG]
-    obs[i, j + 3] = vb[i, V_ERR_AVG + 1]
-    obs[i, j + 4] = vb[i, V_ERR_AVG + 2]
+    _put(obs, i, j, yaw_err[1], obs_lo)  # sin, cos of the yaw error
+    _put(obs, i, j + 1, yaw_err[0], obs_lo)
+    _put(obs, i, j + 2, vb[i, V_ERR_AVG], obs_lo)
+    _put(obs, i, j + 3, vb[i, V_ERR_AVG + 1], obs_lo)
+    _put(obs, i, j + 4, vb[i, V_ERR_AVG + 2], obs_lo)
     j += 5
     for h in range(1, int(ec[E_N_PREV]) + 1):
         f = ref[h, k]
-        obs[i, j] = f[R_POS] - px
-        obs[i, j + 1] = f[R_POS + 1] - py
-        obs[i, j + 2] = f[R_POS + 2] - pz
-        obs[i, j + 3] = f[R_VEL] - vx
-        obs[i, j + 4] = f[R_VEL + 1] - vy
-        obs[i, j + 5] = f[R_VEL + 2] - vz
+        _put(obs, i, j, f[R_POS] - px, obs_lo)
+        _put(obs, i, j + 1, f[R_POS + 1] - py, obs_lo)
+        _put(obs, i, j + 2, f[R_POS + 2] - pz, obs_lo)
+        _put(obs, i, j + 3, f[R_VEL] - vx, obs_lo)
+        _put(obs, i, j + 4, f[R_VEL + 1] - vy, obs_lo)
+        _put(obs, i, j + 5, f[R_VEL + 2] - vz, obs_lo)
         ce, se = _yaw_diff(heading[0], heading[1], f)  # of yaw - future yaw
-        obs[i, j + 6] = -se
-        obs[i, j + 7] = ce
+        _put(obs, i, j + 6, -se, obs_lo)
+        _put(obs, i, j + 7, ce, obs_lo)
         j += 8
     if ec[E_PHASE_OBS] > 0:
         n_ph = int(ec[E_N_PHASES])
@@ -126,14 +136,12 @@ def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, 
             obs[i, j + q] = 1.0 if q == phase else 0.0
         j += n_ph
         e = ends[min(phase + 1, n_ph)]
-        obs[i, j] = e[R_POS] - px
-        obs[i, j + 1] = e[R_POS + 1] - py
-        obs[i, j + 2] = e[R_POS + 2] - pz
+        _put(obs, i, j, e[R_POS] - px, obs_lo)
+        _put(obs, i, j + 1, e[R_POS + 1] - py, obs_lo)
+        _put(obs, i, j + 2, e[R_POS + 2] - pz, obs_lo)
         ce, se = _yaw_diff(heading[0], heading[1], e)
-        obs[i, j + 3] = -se
-        obs[i, j + 4] = ce
-    for q in range(obs.shape[1]):  # clip into the Box (float32 rounding stays inside it)
-        obs[i, q] = min(max(obs[i, q], obs_lo[q]), -obs_lo[q])
+        _put(obs, i, j + 3, -se, obs_lo)
+        _put(obs, i, j + 4, ce, obs_lo)
 
 
 @inline
@@ -222,10 +230,10 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
     t = k * dt
     # ---- evaluation (a non-finite state is scored as a crash from a safe stand-in)
     finite = True
-    for r in range(13):
-        finite = finite and math.isfinite(s[r])
+    for r in range(13):  # & rather than and: no branch per value
+        finite &= math.isfinite(s[r])
     for r in range(4):
-        finite = finite and math.isfinite(w[r])
+        finite &= math.isfinite(w[r])
     if not finite:
         s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         w = (0.0, 0.0, 0.0, 0.0)
@@ -303,7 +311,7 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
     info[I_LANDED, i] = 1.0 if landed else 0.0
     info[I_R0, i], info[I_R0 + 1, i], info[I_R0 + 2, i], info[I_R0 + 3, i] = r0, r1, r2, r3
     info[I_R0 + 4, i], info[I_R0 + 5, i], info[I_R0 + 6, i] = r4, r5, r6
-    if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:  # else the columns are left unset
+    if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:  # else the rows are left unset
         _summary(i, vb, tc, ec, crashed, info)
     _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, vb, ref, ends, ec,
                  obs_lo, obs, True)
@@ -315,18 +323,17 @@ def _summary(i, vb, tc, ec, crashed, info):
     n = max(vb[i, V_STEPS], 1.0)
     landed = vb[i, V_LANDED] > 0.5
     td = vb[i, V_TOUCHDOWN]
-    j = I_SUCCESS
-    info[j, i] = 1.0 if C.success(tc, vb[i, V_ACC:V_ACC + C.A_DIM], crashed and not landed, landed,
-                                  vb[i, V_K] * ec[E_DT]) else 0.0
-    info[j + 1, i] = math.sqrt(vb[i, V_SQ_ERR] / n)
-    info[j + 2, i] = vb[i, V_MAX_ERR]
-    info[j + 3, i] = vb[i, V_MAX_HEAD] * 180.0 / np.pi
-    info[j + 4, i] = vb[i, V_ENERGY]
-    info[j + 5, i] = vb[i, V_ENERGY] / ec[E_BATTERY_WH]
-    info[j + 6, i] = 0.0 if math.isnan(td) else 1.0
-    info[j + 7, i] = 0.0 if math.isnan(td) else td
-    info[j + 8, i] = vb[i, V_RETURN]
-    info[j + 9, i] = vb[i, V_STEPS]
+    info[I_SUCCESS, i] = 1.0 if C.success(tc, vb[i, V_ACC:V_ACC + C.A_DIM], crashed and not landed,
+                                          landed, vb[i, V_K] * ec[E_DT]) else 0.0
+    info[I_RMSE, i] = math.sqrt(vb[i, V_SQ_ERR] / n)
+    info[I_MAX_ERR, i] = vb[i, V_MAX_ERR]
+    info[I_MAX_HEAD, i] = vb[i, V_MAX_HEAD] * 180.0 / np.pi
+    info[I_ENERGY, i] = vb[i, V_ENERGY]
+    info[I_BATTERY, i] = vb[i, V_ENERGY] / ec[E_BATTERY_WH]
+    info[I_HAS_TD, i] = 0.0 if math.isnan(td) else 1.0
+    info[I_TD_FINAL, i] = 0.0 if math.isnan(td) else td
+    info[I_RETURN, i] = vb[i, V_RETURN]
+    info[I_STEPS, i] = vb[i, V_STEPS]
 
 
 @jit  # not inlined into step_parallel: numba's parfor analysis trips over IR-inlined tuples
@@ -374,12 +381,44 @@ def observe(mask, state, vb, noise, ref, ends, ec, obs_lo, obs):
 
 
 @jit
-def reset(idx, k0, x, ref0, rc, packed, packed_all, state, vb, delay):
-    """New episodes for vehicles idx[j] at reference rows k0[j] from uniform draws x[j] (layout:
-    `QuadCore.reset`): start state, parameter mismatch, mean wind, cleared buffer."""
+def all_finite(a):
+    """True if no element of `a` is NaN or infinite (measured: 0.6 us for one action against
+    3.5 us for np.isfinite(a).all(); 12 us against 8 at N = 4096)."""
+    for v in a.flat:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@jit
+def take_noise(noise, noise_idx, mask, out):
+    """out[i] = the next row of vehicle i's noise block where mask[i] (its index advances; the
+    block must have one left), zeros elsewhere."""
+    for i in range(out.shape[0]):
+        if mask[i]:
+            row = noise[i, noise_idx[i]]
+            for q in range(out.shape[1]):
+                out[i, q] = row[q]
+            noise_idx[i] += 1
+        else:
+            for q in range(out.shape[1]):
+                out[i, q] = 0.0
+
+
+@jit
+def reset(idx, draws, draws_idx, span_steps, ref0, rc, packed, packed_all, state, vb, delay):
+    """New episodes for vehicles idx[j], each from the next row x of its block of uniform draws
+    (draws[i, draws_idx[i]], layout: `QuadCore.reset`; the block must have one left): start at
+    reference row floor(x[0] span_steps), start state, parameter mismatch, mean wind, cleared
+    buffer. Returns the largest start row."""
+    k_max = 0
     for j in range(idx.size):
-        i, k = idx[j], k0[j]
-        u = 2.0 * x[j, 1:13] - 1.0  # start offsets in [-1, 1] (times the spreads below)
+        i = idx[j]
+        x = draws[i, draws_idx[i]]
+        draws_idx[i] += 1
+        k = int(math.floor(x[0] * span_steps))  # on the control grid
+        k_max = max(k_max, k)
+        u = 2.0 * x[1:13] - 1.0  # start offsets in [-1, 1] (times the spreads below)
         r = ref0[k]
         air = 0.0 if rc[RC_ON_GROUND] > 0 and r[R_POS + 2] <= 1e-9 else 1.0
         s = state[i]
@@ -396,7 +435,7 @@ def reset(idx, k0, x, ref0, rc, packed, packed_all, state, vb, delay):
             for d in range(delay.shape[0]):
                 delay[d, i, q] = s[13 + q]
         if rc[RC_RANDOMIZE] > 0:
-            pa, f = packed_all[i], 2.0 * x[j, 13:20] - 1.0
+            pa, f = packed_all[i], 2.0 * x[13:20] - 1.0
             pa[:] = packed[0]
             pa[P_MASS] *= 1.0 + rc[RC_MASS] * f[0]
             for q in range(3):
@@ -408,7 +447,7 @@ def reset(idx, k0, x, ref0, rc, packed, packed_all, state, vb, delay):
             pa[P_TAU] *= 1.0 + rc[RC_TAU] * f[6]
         b = vb[i]
         b[:] = 0.0
-        mag, ang = x[j, 20] * rc[RC_WIND], x[j, 21] * 2.0 * np.pi
+        mag, ang = x[20] * rc[RC_WIND], x[21] * 2.0 * np.pi
         b[V_WIND], b[V_WIND + 1] = mag * math.cos(ang), mag * math.sin(ang)
         b[V_TOUCHDOWN] = np.nan
         for q in range(len(C.A_FRESH)):
@@ -418,3 +457,4 @@ def reset(idx, k0, x, ref0, rc, packed, packed_all, state, vb, delay):
         # one exp per episode, not per step
         b[V_DECAY] = dyn.motor_decay(packed_all[i] if rc[RC_RANDOMIZE] > 0 else packed[0],
                                      rc[RC_HALF_SUBSTEP])
+    return k_max

@@ -23,16 +23,18 @@ VB_DIM = V_DECAY + 1
 R_POS, R_VEL, R_YAW, R_PHASE, R_COS, R_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
 REF_DIM = 10
 
-# ---- info columns, in this order (bool and int ones are converted for the info dicts)
+# ---- info rows, in this order. Each group ends with its int keys, then its bool keys, so that
+# converting them for the info dicts is one operation on a slice per group and type.
 REWARD_KEYS = ("position", "velocity", "heading", "alive", "rates", "effort", "terminal")
-STEP_KEYS = ("t", "pos_err", "yaw_err", "phase", "touchdown", "touchdown_speed", "crashed",
-             "landed") + tuple("reward_" + k for k in REWARD_KEYS)
-SUMMARY_KEYS = ("is_success", "pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_wh",
-                "battery_fraction", "has_touchdown", "touchdown_speed_final", "episode_return",
-                "episode_steps")
+STEP_KEYS = (("t", "pos_err", "yaw_err", "touchdown_speed")
+             + tuple("reward_" + k for k in REWARD_KEYS)
+             + ("phase", "touchdown", "crashed", "landed"))
+SUMMARY_KEYS = ("pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_wh", "battery_fraction",
+                "touchdown_speed_final", "episode_return", "episode_steps", "is_success",
+                "has_touchdown")
 INFO_KEYS = STEP_KEYS + SUMMARY_KEYS
 INFO_DIM = len(INFO_KEYS)
-I_ = {k: j for j, k in enumerate(INFO_KEYS)}  # column of each key
+I_ = {k: j for j, k in enumerate(INFO_KEYS)}  # row of each key
 BOOL_KEYS = ("touchdown", "crashed", "landed", "is_success", "has_touchdown")
 INT_KEYS = ("phase", "episode_steps")
 
