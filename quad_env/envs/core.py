@@ -96,7 +96,6 @@ class QuadCore:
         self.action_type = action_type
         self.dt = 1.0 / float(control_hz)
         integ = dynamics.check_integration(self.dt, substeps, integrator)
-        self.random_start_time = bool(random_start_time)
         self.start_spread = prof.start_spread if start_spread is None else start_spread
         if not (np.isfinite(self.start_spread) and self.start_spread >= 0):
             raise ValueError(f"start_spread must be >= 0, got {start_spread!r}")
@@ -151,7 +150,7 @@ class QuadCore:
         ends = task.reference.sample(getattr(task.reference, "starts", np.zeros(1)))
         self._ends = self._rows(ends)
         self._k_hi = 0  # no vehicle's reference index exceeds this
-        span = task.reference.start_span if self.random_start_time else 0.0
+        span = task.reference.start_span if random_start_time else 0.0
         self._span_steps = span / self.dt  # start rows: floor(uniform draw * this)
         self._tabulate(int(np.ceil((span + 2 * task.duration_s) / self.dt)) + 1)  # covers them
         self.vb[:, V_TOUCHDOWN] = np.nan
