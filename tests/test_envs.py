@@ -84,12 +84,38 @@ def test_pickle_round_trip(env_id):
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_make_vec_is_native_and_equals_single_envs(env_id):
-    n, steps, seed = 3, 150, 11
-    venv = gym.make_vec(env_id, num_envs=n, max_episode_steps=60, profile="perturbed")
+    venv = gym.make_vec(env_id, num_envs=3, max_episode_steps=60, profile="perturbed")
     assert isinstance(venv, QuadVectorEnv)
+    _assert_equals_single_envs(venv, env_id, steps=150, seed=11)
+
+
+def test_autoreset_when_buffered_draws_run_out(monkeypatch):
+    """Blocks of 2 resets and 5 noise rows: restarts inside the compiled step alternate with
+    restarts that wait for Python to refill a block; both give what single envs give, on the
+    multi-core path too (more vehicles than PARALLEL_MIN_VEHICLES, a partial block)."""
+    monkeypatch.setattr(quad_env.envs.core, "RESET_BLOCK", 2)
+    monkeypatch.setattr(quad_env.envs.core, "NOISE_BLOCK", 5)
+    n = quad_env.dynamics.PARALLEL_MIN_VEHICLES + 3
+    venv = gym.make_vec("quad_env/Maneuver-v0", num_envs=n, max_episode_steps=20,
+                        profile="perturbed", random_start_time=True)
+    waited = []
+    restart = venv.core.restart
+    monkeypatch.setattr(venv.core, "restart", lambda mask, *a: waited.append(mask.sum())
+                        or restart(mask, *a))
+    _assert_equals_single_envs(venv, "quad_env/Maneuver-v0", steps=70, seed=5,
+                               random_start_time=True)
+    assert len(waited) > 3 and sum(waited[1:]) > n  # the Python path ran, after the reset
+
+
+def _assert_equals_single_envs(venv, env_id, steps, seed, **kwargs):
+    """Sub-env i of `venv` (perturbed, seeded `seed`) equals a single env seeded seed + i on the
+    same actions, autoresets included: every step key at every step, summaries where an
+    episode ended and nowhere else, final observations, dtypes."""
+    n, limit = venv.num_envs, venv.max_episode_steps
     rng = np.random.default_rng(2)
     acts = rng.uniform(-0.3, 0.3, (steps, n, 4)).astype(np.float32)
-    singles = [gym.make(env_id, max_episode_steps=60, profile="perturbed") for _ in range(n)]
+    singles = [gym.make(env_id, max_episode_steps=limit, profile="perturbed", **kwargs)
+               for _ in range(n)]
     vobs, _ = venv.reset(seed=seed)
     sobs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
     np.testing.assert_array_equal(vobs, np.stack(sobs))

@@ -9,7 +9,7 @@ single env seeded `s + i` draws.
 
 from __future__ import annotations
 
-import functools
+from typing import NamedTuple
 
 import numpy as np
 
@@ -17,15 +17,19 @@ from .. import dynamics, vehicles
 from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
 from . import kernels
-from .layout import (BOOL_KEYS, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DIM, E_DRAG,
-                     E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
-                     E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
-                     E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, INFO_DIM, INFO_KEYS, INT_KEYS, I_,
-                     RC_AIRBORNE_H, RC_ATT_SPREAD, RC_DIM, RC_HALF_SUBSTEP, RC_INERTIA, RC_KM,
+from .layout import (BOOL_KEYS, COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY,
+                     E_DIM, E_DRAG, E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG,
+                     E_KT_NOMINAL, E_MAX_STEPS, E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV,
+                     E_OBS_POS, E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX,
+                     FLAG_DIM, FLOAT_KEYS, INFO_DIM, INFO_KEYS, INT_KEYS, RC_AIRBORNE_H,
+                     RC_ATT_SPREAD, RC_DIM, RC_HALF_SUBSTEP, RC_INERTIA, RC_KM,
                      RC_KT, RC_MASS, RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD,
-                     RC_TAU, RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD, REF_DIM,
-                     REWARD_KEYS, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, SUMMARY_KEYS, VB_DIM,
-                     V_ACC, V_AIRBORNE, V_DECAY, V_ERR_AVG, V_K, V_STEPS, V_TOUCHDOWN, V_WIND)
+                     RC_SPAN_STEPS, RC_TAU, RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD,
+                     REF_DIM,
+                     REWARD_KEYS, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, STEP_BOOL_KEYS,
+                     STEP_FLOAT_KEYS, STEP_INT_KEYS, SUMMARY_BOOL_KEYS, SUMMARY_FLOAT_KEYS,
+                     SUMMARY_INT_KEYS, SUMMARY_KEYS, VB_DIM, V_ACC, V_AIRBORNE, V_DECAY, V_ERR_AVG,
+                     V_K, V_STEPS, V_TOUCHDOWN, V_WIND)
 from .profiles import Profile, resolve
 
 R_MAX = kernels.R_MAX  # best possible step reward
@@ -45,25 +49,29 @@ RESET_DRAWS = 22
 RESET_BLOCK = 16
 
 
-@functools.cache
-def _info_plan(keys: tuple[str, ...]):
-    """For `info_dict`: the rows of `keys` (a slice where they are consecutive) and the runs of
-    consecutive bool keys and of int keys, each as (keys, slice of positions in `keys`)."""
-    rows = [I_[k] for k in keys]
-    sel = (slice(rows[0], rows[-1] + 1) if rows == list(range(rows[0], rows[-1] + 1))
-           else np.array(rows))
+# rows of the summary keys in the floats, counts and flags arrays (after the step keys)
+_SUMMARY_ROWS = (len(STEP_FLOAT_KEYS), len(STEP_INT_KEYS), len(STEP_BOOL_KEYS))
+_ROW_KEYS = FLOAT_KEYS + INT_KEYS + BOOL_KEYS  # `info_row`
 
-    def runs(kind):
-        out, start = [], None
-        for j, k in enumerate((*keys, None)):
-            if k is not None and k in kind:
-                start = j if start is None else start
-            elif start is not None:
-                out.append((keys[start:j], slice(start, j)))
-                start = None
-        return tuple(out)
 
-    return sel, runs(BOOL_KEYS), runs(INT_KEYS)
+class StepResult(NamedTuple):
+    """What `QuadCore.step` returns (all fresh arrays, except final_obs, final_state and pending,
+    which are the core's and valid until the next step): the observation, reward and episode
+    ends, the info arrays `info` (INFO_DIM, N) float64, `counts` (COUNT_DIM, N) int64 and
+    `flags` (FLAG_DIM, N) bool, rows in the order of FLOAT_KEYS, INT_KEYS and BOOL_KEYS; with
+    autoreset, the last observation and state of the episodes that ended (rows where
+    terminated | truncated) and the vehicles still to restart (`pending`)."""
+
+    obs: np.ndarray
+    reward: np.ndarray
+    terminated: np.ndarray
+    truncated: np.ndarray
+    info: np.ndarray
+    counts: np.ndarray
+    flags: np.ndarray
+    final_obs: np.ndarray
+    final_state: np.ndarray
+    pending: np.ndarray
 
 
 class QuadCore:
@@ -142,20 +150,27 @@ class QuadCore:
         self.noise_idx = np.full(n, NOISE_BLOCK)
         self.draws = np.zeros((n, RESET_BLOCK, RESET_DRAWS))
         self.draws_idx = np.full(n, RESET_BLOCK)
-        self._no_noise = np.zeros((n, NOISE_DIM))
         self._everyone = np.ones(n, dtype=bool)
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
-        self._step = kernels.step_parallel if n >= dynamics.PARALLEL_MIN_VEHICLES else kernels.step
+        self._parallel = n >= dynamics.PARALLEL_MIN_VEHICLES
+        # autoreset outputs of the compiled step (valid until the next step)
+        self._final_obs = np.zeros((n, self.obs_dim), np.float32)
+        self._final_state = np.zeros((n, dynamics.STATE_DIM))
+        self._pending = np.zeros(n, dtype=bool)
         ends = task.reference.sample(getattr(task.reference, "starts", np.zeros(1)))
         self._ends = self._rows(ends)
-        self._k_hi = 0  # no vehicle's reference index exceeds this
         span = task.reference.start_span if random_start_time else 0.0
-        self._span_steps = span / self.dt  # start rows: floor(uniform draw * this)
+        rc[RC_SPAN_STEPS] = span / self.dt  # start rows: floor(uniform draw * this)
+        # No vehicle's reference index exceeds this (start rows are below the span).
+        self._k_hi = int(np.ceil(rc[RC_SPAN_STEPS]))
         self._tabulate(int(np.ceil((span + 2 * task.duration_s) / self.dt)) + 1)  # covers them
         self.vb[:, V_TOUCHDOWN] = np.nan
         self.vb[:, V_ACC:V_ACC + checks.A_DIM] = checks.A_FRESH
         self.vb[:, V_DECAY] = dynamics.kernels.motor_decay(self.packed[0], self.dt / substeps)
+        self._noisy = bool(prof.per_step_noise)
+        # the single env's step outputs, reused (it converts them to Python values at once)
+        self._outs = self._new_outputs()
 
     # ---- reference tables --------------------------------------------------------------------
     @staticmethod
@@ -170,12 +185,23 @@ class QuadCore:
         """Reference tables for t = k dt (+ each preview time), k < rows."""
         t = np.arange(rows) * self.dt
         hs = (0.0, *self.task.preview_s)
+        self._held_args = None  # holds the old table
         self.ref = np.ascontiguousarray(
             np.stack([self._rows(self.task.reference.sample(t + h)) for h in hs]))
 
     def _ensure_table(self, k: int) -> None:
         if k >= self.ref.shape[1]:
             self._tabulate(max(2 * self.ref.shape[1], k + 1))
+
+    def _held(self) -> tuple:
+        """The compiled step's arguments that are the core's own arrays (after the outputs);
+        cached (building it cost 1 us per step), dropped when the reference table grows."""
+        if self._held_args is None:
+            self._held_args = (self.state, self.packed, self.packed_all, self.vb, self.noise,
+                               self.noise_idx, self.delay, self.ref, self._ends, self.tc,
+                               self.ec, self.rc, self._obs_lo, self.draws, self.draws_idx,
+                               self._final_obs, self._final_state, self._pending)
+        return self._held_args
 
     # ---- views of the per-vehicle buffer --------------------------------------------------------
     @property
@@ -270,33 +296,40 @@ class QuadCore:
         self.noise_idx[:] = NOISE_BLOCK
         self.draws_idx[:] = RESET_BLOCK
 
-    def reset(self, mask: np.ndarray) -> None:
-        """Draw new starts (and perturbations) for the vehicles in `mask`."""
-        idx = np.flatnonzero(mask)
-        if idx.size == 0:
-            return
-        empty = self.draws_idx[idx] >= RESET_BLOCK
+    def _refill(self, mask: np.ndarray) -> None:
+        """Refill the empty blocks of reset draws, then of noise (noisy profiles), of the
+        vehicles in `mask`, each from its own Generator: in this order, the order in which a
+        restart uses them."""
+        empty = mask & (self.draws_idx >= RESET_BLOCK)
         if empty.any():
-            for i in idx[empty]:  # each from its own Generator
+            for i in np.flatnonzero(empty):
                 self.draws[i] = self.rngs[i].random((RESET_BLOCK, RESET_DRAWS))
                 self.draws_idx[i] = 0
-        k0 = kernels.reset(idx, self.draws, self.draws_idx, self._span_steps, self.ref[0],
-                           self.rc, self.packed, self.packed_all, self.state, self.vb, self.delay)
-        self._k_hi = max(self._k_hi, k0)
+        self._refill_noise(mask)
 
-    # ---- per-step noise ----------------------------------------------------------------------
-    def _noise(self, mask: np.ndarray | None = None) -> np.ndarray:
-        """(N, NOISE_DIM) standard normal draws for this step, per vehicle from its own
-        Generator; only the vehicles in `mask` (default all) draw, the other rows are zero."""
-        take = self._everyone if mask is None else np.asarray(mask, dtype=bool)
-        empty = take & (self.noise_idx >= NOISE_BLOCK)
+    def _refill_noise(self, mask: np.ndarray) -> None:
+        if not self._noisy:
+            return
+        empty = mask & (self.noise_idx >= NOISE_BLOCK)
         if empty.any():
             for i in np.flatnonzero(empty):
                 self.noise[i] = self.rngs[i].standard_normal((NOISE_BLOCK, NOISE_DIM))
                 self.noise_idx[i] = 0
-        out = np.empty((self.n, NOISE_DIM))
-        kernels.take_noise(self.noise, self.noise_idx, take, out)
-        return out
+
+    def restart(self, mask: np.ndarray, obs: np.ndarray | None = None) -> np.ndarray:
+        """New episodes (start state, perturbations) for the vehicles in `mask`, and their first
+        observations: rows of `mask` in `obs` (N, D) float32, the other rows are left alone
+        (without `obs`, a new array of zeros)."""
+        mask = np.array(mask, dtype=bool)  # a copy: the kernel clears it
+        obs = np.zeros((self.n, self.obs_dim), np.float32) if obs is None else obs
+        if not mask.any():
+            return obs
+        self._refill(mask)
+        kernels.restart(0, self.n, mask, False, self.draws, self.draws_idx, self.rc, self.packed,
+                        self.packed_all, self.state, self.vb, self.delay, self.noise,
+                        self.noise_idx, self.ref, self._ends, self.ec, self._obs_lo, obs,
+                        self._final_obs, self._final_state)
+        return obs
 
     # ---- step --------------------------------------------------------------------------------
     def set_time_limit(self, max_steps: int | None, summary_every_step: bool) -> None:
@@ -308,52 +341,58 @@ class QuadCore:
         self.ec[E_MAX_STEPS] = 0 if max_steps is None else int(max_steps)
         self.ec[E_ALWAYS_SUMMARY] = float(summary_every_step)
 
-    def step(self, action: np.ndarray):
-        """Advance all vehicles: obs (N, D) float32, reward (N,), terminated (N,), truncated
-        (N,) and the info array (INFO_DIM, N), rows in INFO_KEYS order (`info_dict` turns it
-        into a dict; the summary rows only where set, see `set_time_limit`). Key-major, so that
-        each key is one contiguous array (vehicle-major, reading 16 keys cost 100 us at
-        N = 4096)."""
+    def _new_outputs(self) -> tuple:
+        """reward, terminated, truncated, info, counts, flags: empty arrays for one step."""
+        n = self.n
+        return (np.empty(n), np.empty(n, dtype=bool), np.empty(n, dtype=bool),
+                np.empty((INFO_DIM, n)), np.empty((COUNT_DIM, n), np.int64),
+                np.empty((FLAG_DIM, n), bool))
+
+    def step(self, action: np.ndarray, autoreset: bool = False, fresh: bool = True) -> StepResult:
+        """Advance all vehicles one control step (see `StepResult`). The summary rows are set
+        every step or only where an episode ended, zero elsewhere (`set_time_limit`). With
+        `autoreset`, the vehicles whose episode ended start a new one in the same step (their
+        new first observation is in `obs`). `fresh=False` reuses the core's arrays for all but
+        the observation (for a caller that copies them out before the next step). Info arrays
+        are key-major, so that each key is one contiguous array (vehicle-major, reading 16 keys
+        cost 100 us at N = 4096)."""
         a = self.check_action(action)
-        noise = self._noise() if self.profile.per_step_noise else self._no_noise
+        if self._noisy:
+            self._refill_noise(self._everyone)
         self._k_hi += 1
         self._ensure_table(self._k_hi)
-        n = self.n
-        obs = np.empty((n, self.obs_dim), np.float32)
-        reward, info = np.empty(n), np.empty((INFO_DIM, n))  # a column per vehicle
-        term, trunc = np.empty(n, dtype=bool), np.empty(n, dtype=bool)
-        params = self.packed_all if self.profile.randomizes_params else self.packed
-        self._step(a, self.state, params, self.vb, noise, self.delay, self.ref, self._ends,
-                   self.tc, self.ec, self._obs_lo, obs, reward, term, trunc, info)
-        return obs, reward, term, trunc, info
+        obs = np.empty((self.n, self.obs_dim), np.float32)
+        outs = self._new_outputs() if fresh else self._outs
+        if not self.ec[E_ALWAYS_SUMMARY]:
+            sf, si, sb = _SUMMARY_ROWS
+            info, counts, flags = outs[3:]
+            info[sf:], counts[si:], flags[sb:] = 0.0, 0, False
+        args = (bool(autoreset), a, obs, *outs, *self._held())
+        if self._parallel:
+            kernels.step_parallel(*args)
+        else:
+            kernels.step(0, self.n, *args)
+        return StepResult(obs, *outs, self._final_obs, self._final_state, self._pending)
 
     @staticmethod
-    def info_dict(info: np.ndarray, keys=INFO_KEYS, where=None) -> dict[str, np.ndarray]:
-        """Info array (INFO_DIM, N) -> {key: (N,) array}, bool and int keys converted; with
-        `where`, indices of the vehicles whose rows are set, the others are zero (summaries
-        are set only where an episode ended). One array operation per run of consecutive bool
-        or int keys (the layout keeps them together), whatever the number of keys: one per
-        key cost 40 us per step at N = 4096, fancy indexing 40 us at N = 64. Zeroing the
-        unset summaries in the compiled step instead cost 40 ns per vehicle-step."""
-        sel, bools, ints = _info_plan(tuple(keys))
-        block = info[sel]
-        if where is not None:
-            full = np.zeros_like(block)
-            full[:, where] = block[:, where]
-            block = full
-        out = dict(zip(keys, block, strict=True))  # views of the rows
-        for ks, pos in bools:
-            out.update(zip(ks, block[pos] > 0.5, strict=True))
-        for ks, pos in ints:
-            out.update(zip(ks, block[pos].astype(np.int64), strict=True))
+    def info_dict(res: StepResult, summary: bool = False) -> dict[str, np.ndarray]:
+        """{key: (N,) array} of the step keys (or the summary keys): views of the rows of the
+        step's info arrays, in STEP_KEYS (SUMMARY_KEYS) order."""
+        sf, si, sb = _SUMMARY_ROWS
+        if summary:
+            out = dict(zip(SUMMARY_FLOAT_KEYS, res.info[sf:], strict=True))
+            out.update(zip(SUMMARY_INT_KEYS, res.counts[si:], strict=True))
+            out.update(zip(SUMMARY_BOOL_KEYS, res.flags[sb:], strict=True))
+        else:
+            out = dict(zip(STEP_FLOAT_KEYS, res.info[:sf], strict=True))
+            out.update(zip(STEP_INT_KEYS, res.counts[:si], strict=True))
+            out.update(zip(STEP_BOOL_KEYS, res.flags[:sb], strict=True))
         return out
 
-    def observe_now(self, mask: np.ndarray, out: np.ndarray | None = None) -> np.ndarray:
-        """Observation of the current state without stepping (after a reset of `mask`; only
-        those rows are meaningful and only those vehicles draw noise). With `out` (N, D)
-        float32, the rows of `mask` are written there and the other rows are left alone."""
-        noise = self._noise(mask) if self.profile.per_step_noise else self._no_noise
-        obs = np.zeros((self.n, self.obs_dim), np.float32) if out is None else out
-        kernels.observe(np.asarray(mask, dtype=np.bool_), self.state, self.vb, noise, self.ref,
-                        self._ends, self.ec, self._obs_lo, obs)
-        return obs
+    @staticmethod
+    def info_row(res: StepResult, i: int) -> dict:
+        """Vehicle i's info as Python scalars, every key: the floats, then the counts, then the
+        flags (one dict built at once: 3 us less per single-env step than in INFO_KEYS order)."""
+        return dict(zip(_ROW_KEYS, res.info[:, i].tolist() + res.counts[:, i].tolist()
+                        + res.flags[:, i].tolist(), strict=True))
+

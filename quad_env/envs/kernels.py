@@ -1,10 +1,11 @@
 """The compiled env step: action map, perturbations, dynamics, reference, termination, reward,
 task checks, metrics and observation for each vehicle, in one pass (numba).
 
-One function per vehicle (`_step_one`, `_observe_one`); `step`/`observe` loop over the
-vehicles on one core, `step_parallel` over all cores in blocks; `reset` starts new episodes.
-Python (`QuadCore`) only validates the action, draws the per-step noise and the reset draws
-from each vehicle's Generator, picks the vehicles to reset and builds the info dicts.
+One function per vehicle (`_step_one`, `_reset_one`, `_observe_one`); `step` loops over a
+range of vehicles on one core, `step_parallel` over all cores in blocks; `restart` starts new
+episodes, also inside `step` for the vehicles whose episode ended (same-step autoreset).
+Python (`QuadCore`) only validates the action, refills each vehicle's blocks of noise and reset
+draws from its own Generator when they run out, and builds the info dicts.
 Measured (README, "Speed"): the numpy version of this step ran 3,150 single steps/s and
 323 k vehicle-steps/s at N = 4096.
 
@@ -30,7 +31,8 @@ from .layout import (E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRA
                      E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
                      E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, I_, RC_AIRBORNE_H, RC_ATT_SPREAD,
                      RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND,
-                     RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_TAU, RC_VEL_SPREAD, RC_WIND,
+                     RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_SPAN_STEPS, RC_TAU,
+                     RC_VEL_SPREAD, RC_WIND,
                      RC_W_HOVER, RC_YAW_SPREAD, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, V_ACC,
                      V_AIRBORNE, V_DECAY, V_ENERGY, V_ERR_AVG, V_GUST, V_K, V_LANDED, V_MAX_ERR,
                      V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS, V_TOUCHDOWN, V_WIND)
@@ -55,15 +57,15 @@ R_MAX = W_POS + W_VEL + W_HEAD + W_ALIVE  # best possible step
 POS_FINE_POWER = round(SCALE_POS / SCALE_POS_FINE)
 assert abs(SCALE_POS / SCALE_POS_FINE - POS_FINE_POWER) < 1e-12
 
-# info columns
-I_T, I_POS_ERR, I_YAW_ERR, I_PHASE = I_["t"], I_["pos_err"], I_["yaw_err"], I_["phase"]
-I_TD, I_TD_SPEED, I_CRASHED, I_LANDED = (I_["touchdown"], I_["touchdown_speed"], I_["crashed"],
-                                         I_["landed"])
+# info rows: floats
+I_T, I_POS_ERR, I_YAW_ERR, I_TD_SPEED = I_["t"], I_["pos_err"], I_["yaw_err"], I_["touchdown_speed"]
 I_R0 = I_["reward_position"]  # the 7 reward components follow in REWARD_KEYS order
-(I_SUCCESS, I_RMSE, I_MAX_ERR, I_MAX_HEAD, I_ENERGY, I_BATTERY, I_HAS_TD, I_TD_FINAL, I_RETURN,
- I_STEPS) = (I_[k] for k in ("is_success", "pos_rmse", "max_pos_err", "max_heading_err_deg",
-                             "energy_wh", "battery_fraction", "has_touchdown",
-                             "touchdown_speed_final", "episode_return", "episode_steps"))
+(I_RMSE, I_MAX_ERR, I_MAX_HEAD, I_ENERGY, I_BATTERY, I_TD_FINAL, I_RETURN) = (
+    I_[k] for k in ("pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_wh",
+                    "battery_fraction", "touchdown_speed_final", "episode_return"))
+I_PHASE, I_STEPS = I_["phase"], I_["episode_steps"]  # counts
+I_TD, I_CRASHED, I_LANDED, I_SUCCESS, I_HAS_TD = (I_[k] for k in (  # flags
+    "touchdown", "crashed", "landed", "is_success", "has_touchdown"))
 
 # The dynamics' floating-point flags (the dynamics are inlined here and must match rollout).
 _FLAGS = dict(cache=True, error_model="numpy", fastmath=dyn.FASTMATH)
@@ -82,17 +84,18 @@ def _put(obs, i, j, v, obs_lo):
 
 
 @inline
-def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, vb, ref, ends,
-                 ec, obs_lo, obs, update_average):
-    """Write vehicle i's observation (layout: env docstring) into obs[i], clipped, float32."""
+def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, q, vb, ref,
+                 ends, ec, obs_lo, obs, update_average):
+    """Write vehicle i's observation (layout: env docstring) into obs[i], clipped, float32;
+    the observation noise is row q of its noise block."""
     pn0 = pn1 = pn2 = vn0 = vn1 = vn2 = rn0 = rn1 = rn2 = 0.0
     if ec[E_NOISE] > 0:
-        pn0, pn1, pn2 = (ec[E_OBS_POS] * noise[i, 3], ec[E_OBS_POS] * noise[i, 4],
-                         ec[E_OBS_POS] * noise[i, 5])
-        vn0, vn1, vn2 = (ec[E_OBS_VEL] * noise[i, 6], ec[E_OBS_VEL] * noise[i, 7],
-                         ec[E_OBS_VEL] * noise[i, 8])
-        rn0, rn1, rn2 = (ec[E_OBS_RATE] * noise[i, 9], ec[E_OBS_RATE] * noise[i, 10],
-                         ec[E_OBS_RATE] * noise[i, 11])
+        pn0, pn1, pn2 = (ec[E_OBS_POS] * noise[i, q, 3], ec[E_OBS_POS] * noise[i, q, 4],
+                         ec[E_OBS_POS] * noise[i, q, 5])
+        vn0, vn1, vn2 = (ec[E_OBS_VEL] * noise[i, q, 6], ec[E_OBS_VEL] * noise[i, q, 7],
+                         ec[E_OBS_VEL] * noise[i, q, 8])
+        rn0, rn1, rn2 = (ec[E_OBS_RATE] * noise[i, q, 9], ec[E_OBS_RATE] * noise[i, q, 10],
+                         ec[E_OBS_RATE] * noise[i, q, 11])
     px, py, pz = s[0] + pn0, s[1] + pn1, s[2] + pn2
     vx, vy, vz = s[3] + vn0, s[4] + vn1, s[5] + vn2
     ex, ey, ez = e_pos[0] + pn0, e_pos[1] + pn1, e_pos[2] + pn2
@@ -189,9 +192,13 @@ def _command(x, ec):
 
 
 @inline
-def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
-              term, trunc, info):
-    """One control step of vehicle i (see the module docstring)."""
+def _step_one(i, a, state, params, vb, noise, noise_idx, delay, ref, ends, tc, ec, obs_lo, obs,
+              reward, term, trunc, info, counts, flags):
+    """One control step of vehicle i (see the module docstring). Its noise is the next row of
+    its noise block (which must have one left)."""
+    q = noise_idx[i]
+    if ec[E_NOISE] > 0:
+        noise_idx[i] = q + 1
     # ---- action map; out-of-range values act as the bound
     c0, e0 = _command(a[i, 0], ec)
     c1, e1 = _command(a[i, 1], ec)
@@ -200,8 +207,8 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
     eff = 0.25 * (e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3)
     if ec[E_NOISE] > 0 and ec[E_ACT_NOISE] > 0:
         an = ec[E_ACT_NOISE]
-        c0, c1 = c0 * (1.0 + an * noise[i, 12]), c1 * (1.0 + an * noise[i, 13])
-        c2, c3 = c2 * (1.0 + an * noise[i, 14]), c3 * (1.0 + an * noise[i, 15])
+        c0, c1 = c0 * (1.0 + an * noise[i, q, 12]), c1 * (1.0 + an * noise[i, q, 13])
+        c2, c3 = c2 * (1.0 + an * noise[i, q, 14]), c3 * (1.0 + an * noise[i, q, 15])
     nd = int(ec[E_DELAY])
     if nd > 0:  # the motors get the command of nd steps ago
         for d in range(nd):
@@ -213,7 +220,7 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
         phi = ec[E_GUST_PHI]
         g = ec[E_GUST_STD] * math.sqrt(1.0 - phi * phi)
         for r in range(3):
-            vb[i, V_GUST + r] = phi * vb[i, V_GUST + r] + g * noise[i, r]
+            vb[i, V_GUST + r] = phi * vb[i, V_GUST + r] + g * noise[i, q, r]
     fe = (vb[i, V_WIND] + vb[i, V_GUST], vb[i, V_WIND + 1] + vb[i, V_GUST + 1],
           vb[i, V_WIND + 2] + vb[i, V_GUST + 2])
     # ---- dynamics (ground plane on)
@@ -300,84 +307,115 @@ def _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, 
     reward[i] = rew
     term[i] = crashed or landed
     steps_max = ec[E_MAX_STEPS]
-    trunc[i] = steps_max > 0 and vb[i, V_STEPS] >= steps_max and not term[i]
+    # as gymnasium's TimeLimit: truncated at the limit even where also terminated
+    trunc[i] = steps_max > 0 and vb[i, V_STEPS] >= steps_max
     info[I_T, i] = t
     info[I_POS_ERR, i] = err
     info[I_YAW_ERR, i] = yaw_err
-    info[I_PHASE, i] = phase
-    info[I_TD, i] = 1.0 if td else 0.0
     info[I_TD_SPEED, i] = touch if td else 0.0
-    info[I_CRASHED, i] = 1.0 if crashed else 0.0
-    info[I_LANDED, i] = 1.0 if landed else 0.0
+    counts[I_PHASE, i] = phase
+    flags[I_TD, i] = td
+    flags[I_CRASHED, i] = crashed
+    flags[I_LANDED, i] = landed
     info[I_R0, i], info[I_R0 + 1, i], info[I_R0 + 2, i], info[I_R0 + 3, i] = r0, r1, r2, r3
     info[I_R0 + 4, i], info[I_R0 + 5, i], info[I_R0 + 6, i] = r4, r5, r6
     if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:  # else the rows are left unset
-        _summary(i, vb, tc, ec, crashed, info)
-    _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, vb, ref, ends, ec,
-                 obs_lo, obs, True)
+        _summary(i, vb, tc, ec, crashed, info, counts, flags)
+    _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, q, vb, ref, ends,
+                 ec, obs_lo, obs, True)
 
 
 @inline
-def _summary(i, vb, tc, ec, crashed, info):
+def _summary(i, vb, tc, ec, crashed, info, counts, flags):
     """The episode summary as if the episode ended now, into vehicle i's summary columns."""
     n = max(vb[i, V_STEPS], 1.0)
     landed = vb[i, V_LANDED] > 0.5
     td = vb[i, V_TOUCHDOWN]
-    info[I_SUCCESS, i] = 1.0 if C.success(tc, vb[i, V_ACC:V_ACC + C.A_DIM], crashed and not landed,
-                                          landed, vb[i, V_K] * ec[E_DT]) else 0.0
+    flags[I_SUCCESS, i] = C.success(tc, vb[i, V_ACC:V_ACC + C.A_DIM], crashed and not landed,
+                                    landed, vb[i, V_K] * ec[E_DT])
     info[I_RMSE, i] = math.sqrt(vb[i, V_SQ_ERR] / n)
     info[I_MAX_ERR, i] = vb[i, V_MAX_ERR]
     info[I_MAX_HEAD, i] = vb[i, V_MAX_HEAD] * 180.0 / np.pi
     info[I_ENERGY, i] = vb[i, V_ENERGY]
     info[I_BATTERY, i] = vb[i, V_ENERGY] / ec[E_BATTERY_WH]
-    info[I_HAS_TD, i] = 0.0 if math.isnan(td) else 1.0
+    flags[I_HAS_TD, i] = not math.isnan(td)
     info[I_TD_FINAL, i] = 0.0 if math.isnan(td) else td
     info[I_RETURN, i] = vb[i, V_RETURN]
-    info[I_STEPS, i] = vb[i, V_STEPS]
+    counts[I_STEPS, i] = int(vb[i, V_STEPS])
 
 
 @jit  # not inlined into step_parallel: numba's parfor analysis trips over IR-inlined tuples
-def _step_range(lo, hi, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs,
-                reward, term, trunc, info):
-    """Vehicles lo .. hi - 1, one core (one call per block: passing 16 arrays costs reference
-    counting, measured 70 ns per vehicle-step when it was one call per vehicle)."""
+def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, state, packed,
+         packed_all, vb, noise, noise_idx, delay, ref, ends, tc, ec, rc, obs_lo, draws, draws_idx,
+         final_obs, final_state, pending):
+    """Vehicles lo .. hi - 1, one core (one call per block: passing 30 arrays costs reference
+    counting, measured 70 ns per vehicle-step when it was one call per vehicle).
+
+    With `autoreset`, a vehicle whose episode ended is restarted in the same call (`restart`);
+    pending[i] is left True where its buffered draws ran out (Python refills them and calls
+    `restart` for those), False elsewhere. Python passes int64 bounds and one bool, as this
+    does to `restart`, so that one compiled version serves every caller (a literal argument
+    compiles another: measured 65 s each on this machine)."""
+    params = packed_all if rc[RC_RANDOMIZE] > 0 else packed
     for i in range(lo, hi):
-        _step_one(i, a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
-                  term, trunc, info)
+        _step_one(i, a, state, params, vb, noise, noise_idx, delay, ref, ends, tc, ec, obs_lo,
+                  obs, reward, term, trunc, info, counts, flags)
+    if autoreset:
+        for i in range(lo, hi):
+            pending[i] = term[i] or trunc[i]
+        restart(lo, hi, pending, autoreset, draws, draws_idx, rc, packed, packed_all,
+                state, vb, delay, noise, noise_idx, ref, ends, ec, obs_lo, obs, final_obs,
+                final_state)
 
 
 #: Vehicles per parallel work item.
 BLOCK = 64
 
 
-@jit
-def step(a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward, term, trunc,
-         info):
-    """All vehicles, one core."""
-    _step_range(0, state.shape[0], a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo,
-                obs, reward, term, trunc, info)
-
-
 @jit_parallel
-def step_parallel(a, state, params, vb, noise, delay, ref, ends, tc, ec, obs_lo, obs, reward,
-                  term, trunc, info):
-    """All vehicles spread over all cores, in blocks of BLOCK."""
+def step_parallel(autoreset, a, obs, reward, term, trunc, info, counts, flags, state, packed,
+                  packed_all, vb, noise, noise_idx, delay, ref, ends, tc, ec, rc, obs_lo, draws,
+                  draws_idx, final_obs, final_state, pending):
+    """All vehicles spread over all cores, in blocks of BLOCK (see `step`)."""
     n = state.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
-        _step_range(b * BLOCK, min(n, (b + 1) * BLOCK), a, state, params, vb, noise, delay, ref,
-                    ends, tc, ec, obs_lo, obs, reward, term, trunc, info)
+        lo = np.int64(b * BLOCK)
+        step(lo, np.int64(min(n, lo + BLOCK)), autoreset, a, obs, reward, term, trunc, info,
+             counts, flags, state, packed, packed_all, vb, noise, noise_idx, delay, ref, ends, tc,
+             ec, rc, obs_lo, draws, draws_idx, final_obs, final_state, pending)
 
 
 @jit
-def observe(mask, state, vb, noise, ref, ends, ec, obs_lo, obs):
-    """Observations of the vehicles in `mask` at their current state (after a reset)."""
-    for i in range(state.shape[0]):
-        if mask[i]:
-            s, w = dyn.load_state(state[i])
-            k = int(vb[i, V_K])
-            rot, heading, e_pos, e_vel, yaw_e, phase = _kinematics(s, ref, k)
-            _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, vb, ref,
-                         ends, ec, obs_lo, obs, False)
+def restart(lo, hi, mask, copy_final, draws, draws_idx, rc, packed, packed_all, state,
+            vb, delay, noise, noise_idx, ref, ends, ec, obs_lo, obs, final_obs, final_state):
+    """New episodes, with their first observation in obs[i], for the vehicles i in lo .. hi - 1
+    where mask[i], each from the next row of its block of reset draws and (noisy profiles) of
+    its noise block; mask[i] is cleared where done and stays set where a block has no row left
+    (for Python to refill from the vehicle's Generator, then call again). With `copy_final`,
+    obs[i] and state[i] are first copied into final_obs[i] and final_state[i] (the finished
+    episode's last observation and state)."""
+    noisy = ec[E_NOISE] > 0
+    for i in range(lo, hi):
+        if not mask[i]:
+            continue
+        if copy_final:
+            for j in range(obs.shape[1]):
+                final_obs[i, j] = obs[i, j]
+            for j in range(state.shape[1]):
+                final_state[i, j] = state[i, j]
+        if draws_idx[i] >= draws.shape[1] or (noisy and noise_idx[i] >= noise.shape[1]):
+            continue
+        mask[i] = False
+        _reset_one(i, draws[i, draws_idx[i]], ref[0], rc, packed, packed_all, state, vb, delay)
+        draws_idx[i] += 1
+        q = noise_idx[i]
+        if noisy:
+            noise_idx[i] = q + 1
+        s, w = dyn.load_state(state[i])
+        k = int(vb[i, V_K])
+        rot, heading, e_pos, e_vel, yaw_e, phase = _kinematics(s, ref, k)
+        _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, q, vb, ref,
+                     ends, ec, obs_lo, obs, False)
 
 
 @jit
@@ -390,71 +428,48 @@ def all_finite(a):
     return True
 
 
-@jit
-def take_noise(noise, noise_idx, mask, out):
-    """out[i] = the next row of vehicle i's noise block where mask[i] (its index advances; the
-    block must have one left), zeros elsewhere."""
-    for i in range(out.shape[0]):
-        if mask[i]:
-            row = noise[i, noise_idx[i]]
-            for q in range(out.shape[1]):
-                out[i, q] = row[q]
-            noise_idx[i] += 1
-        else:
-            for q in range(out.shape[1]):
-                out[i, q] = 0.0
-
-
-@jit
-def reset(idx, draws, draws_idx, span_steps, ref0, rc, packed, packed_all, state, vb, delay):
-    """New episodes for vehicles idx[j], each from the next row x of its block of uniform draws
-    (draws[i, draws_idx[i]], layout: `QuadCore.reset`; the block must have one left): start at
-    reference row floor(x[0] span_steps), start state, parameter mismatch, mean wind, cleared
-    buffer. Returns the largest start row."""
-    k_max = 0
-    for j in range(idx.size):
-        i = idx[j]
-        x = draws[i, draws_idx[i]]
-        draws_idx[i] += 1
-        k = int(math.floor(x[0] * span_steps))  # on the control grid
-        k_max = max(k_max, k)
-        u = 2.0 * x[1:13] - 1.0  # start offsets in [-1, 1] (times the spreads below)
-        r = ref0[k]
-        air = 0.0 if rc[RC_ON_GROUND] > 0 and r[R_POS + 2] <= 1e-9 else 1.0
-        s = state[i]
+@inline
+def _reset_one(i, x, ref0, rc, packed, packed_all, state, vb, delay):
+    """A new episode for vehicle i from the uniform draws x (layout: `QuadCore.restart`): start at
+    reference row floor(x[0] rc[RC_SPAN_STEPS]), start state, parameter mismatch, mean wind, cleared
+    buffer."""
+    k = int(math.floor(x[0] * rc[RC_SPAN_STEPS]))  # on the control grid
+    u = 2.0 * x[1:13] - 1.0  # start offsets in [-1, 1] (times the spreads below)
+    r = ref0[k]
+    air = 0.0 if rc[RC_ON_GROUND] > 0 and r[R_POS + 2] <= 1e-9 else 1.0
+    s = state[i]
+    for q in range(3):
+        s[q] = r[R_POS + q] + air * u[q] * rc[RC_POS_SPREAD]
+        s[3 + q] = air * (r[R_VEL + q] + u[6 + q] * rc[RC_VEL_SPREAD])
+        s[10 + q] = air * u[9 + q] * rc[RC_RATE_SPREAD]
+    s[2] = max(s[2], 0.0)
+    tilt = air * rc[RC_ATT_SPREAD]
+    s[6], s[7], s[8], s[9] = euler_zyx_to_quat_scalar(
+        u[3] * tilt, u[4] * tilt, r[R_YAW] + u[5] * rc[RC_YAW_SPREAD])
+    for q in range(4):
+        s[13 + q] = air * rc[RC_W_HOVER]
+        for d in range(delay.shape[0]):
+            delay[d, i, q] = s[13 + q]
+    if rc[RC_RANDOMIZE] > 0:
+        pa, f = packed_all[i], 2.0 * x[13:20] - 1.0
+        pa[:] = packed[0]
+        pa[P_MASS] *= 1.0 + rc[RC_MASS] * f[0]
         for q in range(3):
-            s[q] = r[R_POS + q] + air * u[q] * rc[RC_POS_SPREAD]
-            s[3 + q] = air * (r[R_VEL + q] + u[6 + q] * rc[RC_VEL_SPREAD])
-            s[10 + q] = air * u[9 + q] * rc[RC_RATE_SPREAD]
-        s[2] = max(s[2], 0.0)
-        tilt = air * rc[RC_ATT_SPREAD]
-        s[6], s[7], s[8], s[9] = euler_zyx_to_quat_scalar(
-            u[3] * tilt, u[4] * tilt, r[R_YAW] + u[5] * rc[RC_YAW_SPREAD])
-        for q in range(4):
-            s[13 + q] = air * rc[RC_W_HOVER]
-            for d in range(delay.shape[0]):
-                delay[d, i, q] = s[13 + q]
-        if rc[RC_RANDOMIZE] > 0:
-            pa, f = packed_all[i], 2.0 * x[13:20] - 1.0
-            pa[:] = packed[0]
-            pa[P_MASS] *= 1.0 + rc[RC_MASS] * f[0]
-            for q in range(3):
-                pa[P_IXX + q] *= 1.0 + rc[RC_INERTIA] * f[1 + q]
-                pa[P_INV_I + q] = 1.0 / pa[P_IXX + q]
-            pa[P_INV_MASS] = 1.0 / pa[P_MASS]
-            pa[P_KT] *= 1.0 + rc[RC_KT] * f[4]
-            pa[P_KM] *= 1.0 + rc[RC_KM] * f[5]
-            pa[P_TAU] *= 1.0 + rc[RC_TAU] * f[6]
-        b = vb[i]
-        b[:] = 0.0
-        mag, ang = x[20] * rc[RC_WIND], x[21] * 2.0 * np.pi
-        b[V_WIND], b[V_WIND + 1] = mag * math.cos(ang), mag * math.sin(ang)
-        b[V_TOUCHDOWN] = np.nan
-        for q in range(len(C.A_FRESH)):
-            b[V_ACC + q] = C.A_FRESH[q]
-        b[V_K] = k
-        b[V_AIRBORNE] = 1.0 if s[2] > rc[RC_AIRBORNE_H] else 0.0
-        # one exp per episode, not per step
-        b[V_DECAY] = dyn.motor_decay(packed_all[i] if rc[RC_RANDOMIZE] > 0 else packed[0],
-                                     rc[RC_HALF_SUBSTEP])
-    return k_max
+            pa[P_IXX + q] *= 1.0 + rc[RC_INERTIA] * f[1 + q]
+            pa[P_INV_I + q] = 1.0 / pa[P_IXX + q]
+        pa[P_INV_MASS] = 1.0 / pa[P_MASS]
+        pa[P_KT] *= 1.0 + rc[RC_KT] * f[4]
+        pa[P_KM] *= 1.0 + rc[RC_KM] * f[5]
+        pa[P_TAU] *= 1.0 + rc[RC_TAU] * f[6]
+    b = vb[i]
+    b[:] = 0.0
+    mag, ang = x[20] * rc[RC_WIND], x[21] * 2.0 * np.pi
+    b[V_WIND], b[V_WIND + 1] = mag * math.cos(ang), mag * math.sin(ang)
+    b[V_TOUCHDOWN] = np.nan
+    for q in range(len(C.A_FRESH)):
+        b[V_ACC + q] = C.A_FRESH[q]
+    b[V_K] = k
+    b[V_AIRBORNE] = 1.0 if s[2] > rc[RC_AIRBORNE_H] else 0.0
+    # one exp per episode, not per step
+    b[V_DECAY] = dyn.motor_decay(packed_all[i] if rc[RC_RANDOMIZE] > 0 else packed[0],
+                                 rc[RC_HALF_SUBSTEP])

@@ -1,7 +1,7 @@
 """Array layouts shared by the compiled env step (`kernels`) and `QuadCore` (written once, here).
 
 Per-vehicle buffer `vb` (N, VB_DIM) float64: everything an episode carries besides the 17-value
-simulator state. Info array (INFO_DIM, N) float64, rows `INFO_KEYS`: what each step reports.
+simulator state. Info arrays (floats, counts, flags): what each step reports.
 """
 
 from __future__ import annotations
@@ -23,20 +23,26 @@ VB_DIM = V_DECAY + 1
 R_POS, R_VEL, R_YAW, R_PHASE, R_COS, R_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
 REF_DIM = 10
 
-# ---- info rows, in this order. Each group ends with its int keys, then its bool keys, so that
-# converting them for the info dicts is one operation on a slice per group and type.
+# ---- info: three key-major arrays per step, one per value type (each key one contiguous row
+# of N values): floats (INFO_DIM, N) float64, counts (COUNT_DIM, N) int64, flags (FLAG_DIM, N)
+# bool. The compiled step writes each value in its final type: no conversions in Python.
 REWARD_KEYS = ("position", "velocity", "heading", "alive", "rates", "effort", "terminal")
-STEP_KEYS = (("t", "pos_err", "yaw_err", "touchdown_speed")
-             + tuple("reward_" + k for k in REWARD_KEYS)
-             + ("phase", "touchdown", "crashed", "landed"))
-SUMMARY_KEYS = ("pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_wh", "battery_fraction",
-                "touchdown_speed_final", "episode_return", "episode_steps", "is_success",
-                "has_touchdown")
+STEP_FLOAT_KEYS = ("t", "pos_err", "yaw_err", "touchdown_speed") + tuple("reward_" + k
+                                                                         for k in REWARD_KEYS)
+STEP_INT_KEYS = ("phase",)
+STEP_BOOL_KEYS = ("touchdown", "crashed", "landed")
+SUMMARY_FLOAT_KEYS = ("pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_wh",
+                      "battery_fraction", "touchdown_speed_final", "episode_return")
+SUMMARY_INT_KEYS = ("episode_steps",)
+SUMMARY_BOOL_KEYS = ("is_success", "has_touchdown")
+STEP_KEYS = STEP_FLOAT_KEYS + STEP_INT_KEYS + STEP_BOOL_KEYS  # reported every step
+SUMMARY_KEYS = SUMMARY_FLOAT_KEYS + SUMMARY_INT_KEYS + SUMMARY_BOOL_KEYS  # at an episode's end
 INFO_KEYS = STEP_KEYS + SUMMARY_KEYS
-INFO_DIM = len(INFO_KEYS)
-I_ = {k: j for j, k in enumerate(INFO_KEYS)}  # row of each key
-BOOL_KEYS = ("touchdown", "crashed", "landed", "is_success", "has_touchdown")
-INT_KEYS = ("phase", "episode_steps")
+FLOAT_KEYS = STEP_FLOAT_KEYS + SUMMARY_FLOAT_KEYS  # rows of each array: step keys first
+INT_KEYS = STEP_INT_KEYS + SUMMARY_INT_KEYS
+BOOL_KEYS = STEP_BOOL_KEYS + SUMMARY_BOOL_KEYS
+INFO_DIM, COUNT_DIM, FLAG_DIM = len(FLOAT_KEYS), len(INT_KEYS), len(BOOL_KEYS)
+I_ = {k: j for keys in (FLOAT_KEYS, INT_KEYS, BOOL_KEYS) for j, k in enumerate(keys)}  # rows
 
 # ---- env constants vector `ec` (float64): time step, dynamics, action map, perturbations
 (E_DT, E_SUBSTEPS, E_INTEG, E_DRAG, E_W_HOVER, E_W_MAX, E_NORMALIZED, E_N_PREV, E_PHASE_OBS,
@@ -47,5 +53,6 @@ E_DIM = 23  # E_MAX_STEPS: the vector env's time limit (0: none); E_ALWAYS_SUMMA
 # ---- reset constants vector `rc` (float64): start distribution and parameter mismatch
 (RC_POS_SPREAD, RC_VEL_SPREAD, RC_ATT_SPREAD, RC_RATE_SPREAD, RC_YAW_SPREAD, RC_ON_GROUND,
  RC_W_HOVER, RC_AIRBORNE_H, RC_RANDOMIZE, RC_MASS, RC_INERTIA, RC_KT, RC_KM, RC_TAU,
- RC_WIND, RC_HALF_SUBSTEP) = range(16)
-RC_DIM = 16  # spreads are already scaled by the start_spread factor
+ RC_WIND, RC_HALF_SUBSTEP, RC_SPAN_STEPS) = range(17)
+RC_DIM = 17  # spreads are already scaled by the start_spread factor; RC_SPAN_STEPS: start rows
+# are floor(uniform draw * span_steps)

@@ -9,7 +9,7 @@ from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
 from .core import QuadCore
-from .layout import BOOL_KEYS, INFO_KEYS, INT_KEYS, STEP_KEYS, SUMMARY_KEYS
+from .layout import STEP_KEYS, SUMMARY_KEYS
 
 ENV_DOC = """
     ## Description
@@ -143,21 +143,15 @@ class QuadEnv(gym.Env):
         if seed is not None or not hasattr(self, "_seeded"):
             self.core.set_rngs([self.np_random])
             self._seeded = True
-        mask = np.ones(1, dtype=bool)
-        self.core.reset(mask)
-        obs = self.core.observe_now(mask)[0]
+        obs = self.core.restart(np.ones(1, dtype=bool))[0]
         return obs, {"t": float(self.core.t[0])}
 
     def step(self, action):
-        obs, reward, terminated, _, info = self.core.step(action)
+        res = self.core.step(action, fresh=False)  # copied out below
         # The running episode summary rides along every step: the env cannot see the TimeLimit
         # around it, so whichever step ends the episode carries is_success and the metrics.
-        out = dict(zip(INFO_KEYS, info[:, 0].tolist(), strict=True))
-        for k in BOOL_KEYS:
-            out[k] = out[k] > 0.5
-        for k in INT_KEYS:
-            out[k] = int(out[k])
-        return obs[0], float(reward[0]), bool(terminated[0]), False, out
+        return (res.obs[0], float(res.reward[0]), bool(res.terminated[0]), False,
+                self.core.info_row(res, 0))
 
 
 _STEP_MASKS = tuple("_" + k for k in STEP_KEYS)  # gymnasium's vector info masks
@@ -166,11 +160,14 @@ _SUMMARY_MASKS = tuple("_" + k for k in SUMMARY_KEYS)
 
 class QuadVectorEnv(VectorEnv):
     __doc__ = ("N quadrotors in one batched simulation (native gymnasium VectorEnv, same-step "
-               "autoreset).\n\n    Sub-env i seeded `seed + i` equals a single `QuadEnv` seeded "
-               "`seed + i`. infos are dicts of arrays with `_key` masks; a finished sub-env's "
-               "last observation is in infos['final_obs'] (mask '_final_obs'), its last "
-               "simulator state (17 values, `quad_env.dynamics.layout`) in infos['final_state'] "
-               "(for logs and recordings) and its episode summary (is_success, metrics) in the same step's infos.\n" + ENV_DOC)
+               "autoreset, done inside the compiled step).\n\n    Sub-env i seeded `seed + i` "
+               "equals a single `QuadEnv` seeded `seed + i`. infos are dicts of arrays with "
+               "`_key` masks; a finished sub-env's last observation is in infos['final_obs'] "
+               "(object array, mask '_final_obs'), its last simulator state (17 values, "
+               "`quad_env.dynamics.layout`) in row i of the (N, 17) infos['final_state'] (for "
+               "logs and recordings) and its episode summary (is_success, metrics) in the same "
+               "step's infos. Truncated is set at the time limit even where terminated is too, "
+               "as gymnasium's TimeLimit does.\n" + ENV_DOC)
 
     metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
 
@@ -205,35 +202,35 @@ class QuadVectorEnv(VectorEnv):
                     raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
             self.core.set_rngs([seeding.np_random(s)[0] for s in seeds])
             self._seeded = True
-        mask = np.ones(self.num_envs, dtype=bool)
-        self.core.reset(mask)
-        return self.core.observe_now(mask), {"t": self.core.t.copy(),
-                                             "_t": np.ones(self.num_envs, dtype=bool)}
+        obs = self.core.restart(np.ones(self.num_envs, dtype=bool))
+        return obs, {"t": self.core.t.copy(), "_t": np.ones(self.num_envs, dtype=bool)}
 
     def step(self, actions):
         core = self.core
-        obs, reward, terminated, truncated, info = core.step(actions)
+        # finished sub-envs restart inside the compiled step (same-step autoreset)
+        res = core.step(actions, autoreset=True)
+        obs, terminated, truncated = res.obs, res.terminated, res.truncated
         done = terminated | truncated
-        infos = core.info_dict(info, STEP_KEYS)
-        everyone = np.ones(self.num_envs, dtype=bool)
-        infos.update(dict.fromkeys(_STEP_MASKS, everyone))
+        infos = core.info_dict(res)
+        infos.update(dict.fromkeys(_STEP_MASKS, np.ones(self.num_envs, dtype=bool)))
         if done.any():
             idx = np.flatnonzero(done)
-            infos.update(core.info_dict(info, SUMMARY_KEYS, where=idx))
+            infos.update(core.info_dict(res, summary=True))  # zero where no episode ended
             infos.update(dict.fromkeys(_SUMMARY_MASKS, done))
-            # object arrays of per-row copies (rows of the copies obs[idx], state[idx])
+            # gymnasium's final_obs: an object array of per-row copies (rows of final_obs[idx])
             final = np.empty(self.num_envs, dtype=object)
-            final_state = np.empty(self.num_envs, dtype=object)
-            final[idx] = _rows_of(obs[idx])
-            final_state[idx] = _rows_of(core.state[idx])
+            final[idx] = _rows_of(res.final_obs[idx])
             infos["final_obs"] = final
             infos["_final_obs"] = done
-            # the simulator state at the end (for logging and recording, not for agents)
+            # The simulator state at the end (for logging and recording, not for agents): an
+            # (N, 17) array, zero where no episode ended, as gymnasium batches array infos.
+            final_state = np.zeros_like(res.final_state)
+            final_state[idx] = res.final_state[idx]
             infos["final_state"] = final_state
             infos["_final_state"] = done
-            core.reset(done)
-            core.observe_now(done, out=obs)
-        return obs, reward, terminated, truncated, infos
+            if res.pending.any():  # their buffered draws ran out: refilled, then restarted
+                core.restart(res.pending, obs)
+        return obs, res.reward, terminated, truncated, infos
 
     def close_extras(self, **kwargs):
         pass
