@@ -77,17 +77,21 @@ jit_parallel = njit(parallel=True, **_FLAGS)
 
 
 @inline
-def _put(obs, i, j, v, obs_lo):
-    """obs[i, j] = v clipped into the Box. Clipping before the rounding to float32 gives the
-    same value as after it: the bounds are float32 numbers and rounding is monotonic."""
-    obs[i, j] = min(max(v, obs_lo[j]), -obs_lo[j])
+def _clip(v, lo):
+    """v clipped into [lo, -lo].
+
+    Clipping before the rounding to float32 gives the same value as after it: the bounds are
+    float32 numbers and rounding is monotonic. (Clipping the row in a second pass after
+    writing it was 7 % slower: the reads wait on the writes.)
+    """
+    return min(max(v, lo), -lo)
 
 
 @inline
 def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, q, vb, ref,
                  ends, ec, obs_lo, obs, update_average):
-    """Write vehicle i's observation (layout: env docstring) into obs[i], clipped, float32;
-    the observation noise is row q of its noise block."""
+    """Write vehicle i's observation (layout: env docstring) into obs[i], clipped into the Box
+    (bounds obs_lo, -obs_lo), float32; the observation noise is row q of its noise block."""
     pn0 = pn1 = pn2 = vn0 = vn1 = vn2 = rn0 = rn1 = rn2 = 0.0
     if ec[E_NOISE] > 0:
         pn0, pn1, pn2 = (ec[E_OBS_POS] * noise[i, q, 3], ec[E_OBS_POS] * noise[i, q, 4],
@@ -104,47 +108,35 @@ def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, 
         vb[i, V_ERR_AVG] = d * vb[i, V_ERR_AVG] + (1.0 - d) * ex
         vb[i, V_ERR_AVG + 1] = d * vb[i, V_ERR_AVG + 1] + (1.0 - d) * ey
         vb[i, V_ERR_AVG + 2] = d * vb[i, V_ERR_AVG + 2] + (1.0 - d) * ez
+    w_max = ec[E_W_MAX]
     vals = (ex, ey, ez, vx, vy, vz, e_vel[0] + vn0, e_vel[1] + vn1, e_vel[2] + vn2,
             rot[0], rot[1], rot[2], rot[3], rot[4], rot[5], rot[6], rot[7], rot[8],
-            s[10] + rn0, s[11] + rn1, s[12] + rn2)
+            s[10] + rn0, s[11] + rn1, s[12] + rn2,
+            w[0] / w_max * 2.0 - 1.0, w[1] / w_max * 2.0 - 1.0, w[2] / w_max * 2.0 - 1.0,
+            w[3] / w_max * 2.0 - 1.0, yaw_err[1], yaw_err[0],  # sin, cos of the yaw error
+            vb[i, V_ERR_AVG], vb[i, V_ERR_AVG + 1], vb[i, V_ERR_AVG + 2])
     j = 0
-    for v in literal_unroll(vals):
-        _put(obs, i, j, v, obs_lo)
+    for v in literal_unroll(vals):  # (measured: 2 % faster than indexing the tuple in a loop)
+        obs[i, j] = min(max(v, obs_lo[j]), -obs_lo[j])
         j += 1
-    w_max = ec[E_W_MAX]
-    for r in range(4):
-        _put(obs, i, j, w[r] / w_max * 2.0 - 1.0, obs_lo)
-        j += 1
-    _put(obs, i, j, yaw_err[1], obs_lo)  # sin, cos of the yaw error
-    _put(obs, i, j + 1, yaw_err[0], obs_lo)
-    _put(obs, i, j + 2, vb[i, V_ERR_AVG], obs_lo)
-    _put(obs, i, j + 3, vb[i, V_ERR_AVG + 1], obs_lo)
-    _put(obs, i, j + 4, vb[i, V_ERR_AVG + 2], obs_lo)
-    j += 5
     for h in range(1, int(ec[E_N_PREV]) + 1):
         f = ref[h, k]
-        _put(obs, i, j, f[R_POS] - px, obs_lo)
-        _put(obs, i, j + 1, f[R_POS + 1] - py, obs_lo)
-        _put(obs, i, j + 2, f[R_POS + 2] - pz, obs_lo)
-        _put(obs, i, j + 3, f[R_VEL] - vx, obs_lo)
-        _put(obs, i, j + 4, f[R_VEL + 1] - vy, obs_lo)
-        _put(obs, i, j + 5, f[R_VEL + 2] - vz, obs_lo)
         ce, se = _yaw_diff(heading[0], heading[1], f)  # of yaw - future yaw
-        _put(obs, i, j + 6, -se, obs_lo)
-        _put(obs, i, j + 7, ce, obs_lo)
-        j += 8
+        ahead = (f[R_POS] - px, f[R_POS + 1] - py, f[R_POS + 2] - pz,
+                 f[R_VEL] - vx, f[R_VEL + 1] - vy, f[R_VEL + 2] - vz, -se, ce)
+        for m in range(len(ahead)):
+            obs[i, j + m] = _clip(ahead[m], obs_lo[j + m])
+        j += len(ahead)
     if ec[E_PHASE_OBS] > 0:
         n_ph = int(ec[E_N_PHASES])
-        for q in range(n_ph):
-            obs[i, j + q] = 1.0 if q == phase else 0.0
+        for m in range(n_ph):
+            obs[i, j + m] = 1.0 if m == phase else 0.0
         j += n_ph
         e = ends[min(phase + 1, n_ph)]
-        _put(obs, i, j, e[R_POS] - px, obs_lo)
-        _put(obs, i, j + 1, e[R_POS + 1] - py, obs_lo)
-        _put(obs, i, j + 2, e[R_POS + 2] - pz, obs_lo)
         ce, se = _yaw_diff(heading[0], heading[1], e)
-        _put(obs, i, j + 3, -se, obs_lo)
-        _put(obs, i, j + 4, ce, obs_lo)
+        target = (e[R_POS] - px, e[R_POS + 1] - py, e[R_POS + 2] - pz, -se, ce)
+        for m in range(len(target)):
+            obs[i, j + m] = _clip(target[m], obs_lo[j + m])
 
 
 @inline
