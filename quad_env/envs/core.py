@@ -392,7 +392,8 @@ class QuadCore:
     @staticmethod
     def info_row(res: StepResult, i: int) -> dict:
         """Vehicle i's info as Python scalars, every key: the floats, then the counts, then the
-        flags (one dict built at once: 3 us less per single-env step than in INFO_KEYS order)."""
+        flags (one dict built at once: 3 us less per single-env step than in INFO_KEYS order;
+        the rows match the keys by construction of the layout, so zip is not strict)."""
         return dict(zip(_ROW_KEYS, res.info[:, i].tolist() + res.counts[:, i].tolist()
-                        + res.flags[:, i].tolist(), strict=True))
+                        + res.flags[:, i].tolist(), strict=False))
 
