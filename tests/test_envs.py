@@ -77,9 +77,12 @@ def test_pickle_round_trip(env_id):
     env.step(np.zeros(4, np.float32))
     clone = pickle.loads(pickle.dumps(env))
     a = np.full(4, 0.05, np.float32)
-    o1 = env.step(a)
-    o2 = clone.step(a)
-    assert np.array_equal(o1[0], o2[0]) and o1[1] == o2[1]
+    for _ in range(300):  # past the end of the buffered noise block (256 steps) and resets
+        o1 = env.step(a)
+        o2 = clone.step(a)
+        assert np.array_equal(o1[0], o2[0]) and o1[1:4] == o2[1:4]
+        if o1[2] or o1[3]:
+            assert np.array_equal(env.reset()[0], clone.reset()[0])
 
 
 @pytest.mark.parametrize("env_id", IDS)

@@ -147,9 +147,10 @@ class QuadCore:
         self.rngs: list[np.random.Generator] = [np.random.default_rng(i) for i in range(n)]
         self.delay = np.zeros((prof.action_delay_steps + 1, n, 4))
         self.noise = np.zeros((n, NOISE_BLOCK, NOISE_DIM))
-        self.noise_idx = np.full(n, NOISE_BLOCK)
         self.draws = np.zeros((n, RESET_BLOCK, RESET_DRAWS))
-        self.draws_idx = np.full(n, RESET_BLOCK)
+        # next row of each vehicle's noise block and of its reset-draw block (views of one
+        # array: one argument of the compiled step)
+        self._cursors = np.array([np.full(n, NOISE_BLOCK), np.full(n, RESET_BLOCK)])
         self._everyone = np.ones(n, dtype=bool)
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
@@ -169,8 +170,25 @@ class QuadCore:
         self.vb[:, V_ACC:V_ACC + checks.A_DIM] = checks.A_FRESH
         self.vb[:, V_DECAY] = dynamics.kernels.motor_decay(self.packed[0], self.dt / substeps)
         self._noisy = bool(prof.per_step_noise)
+        self._summary_every_step = True
         # the single env's step outputs, reused (it converts them to Python values at once)
         self._outs = self._new_outputs()
+        # ec, rc, tc and the observation bounds reach the compiled step as one array (each
+        # argument costs 0.2 us per call here): the attributes become views of it
+        self._consts = np.concatenate([self.ec, self.rc, self.tc, self._obs_lo])
+        self._link()
+
+    def _link(self) -> None:
+        """Make ec, rc, tc, the observation bounds and the cursors views of the arrays the
+        compiled step reads (again after unpickling: pickle copies views apart)."""
+        self.ec, self.rc, self.tc, self._obs_lo = np.split(
+            self._consts, np.cumsum([E_DIM, RC_DIM, checks.C_DIM]))
+        self.noise_idx, self.draws_idx = self._cursors
+        self._held_args = None
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._link()
 
     # ---- reference tables --------------------------------------------------------------------
     @staticmethod
@@ -198,9 +216,9 @@ class QuadCore:
         cached (building it cost 1 us per step), dropped when the reference table grows."""
         if self._held_args is None:
             self._held_args = (self.state, self.packed, self.packed_all, self.vb, self.noise,
-                               self.noise_idx, self.delay, self.ref, self._ends, self.tc,
-                               self.ec, self.rc, self._obs_lo, self.draws, self.draws_idx,
-                               self._final_obs, self._final_state, self._pending)
+                               self.draws, self._cursors, self.delay, self.ref, self._ends,
+                               self._consts, self._final_obs, self._final_state,
+                               self._pending)
         return self._held_args
 
     # ---- views of the per-vehicle buffer --------------------------------------------------------
@@ -325,10 +343,8 @@ class QuadCore:
         if not mask.any():
             return obs
         self._refill(mask)
-        kernels.restart(0, self.n, mask, False, self.draws, self.draws_idx, self.rc, self.packed,
-                        self.packed_all, self.state, self.vb, self.delay, self.noise,
-                        self.noise_idx, self.ref, self._ends, self.ec, self._obs_lo, obs,
-                        self._final_obs, self._final_state)
+        held = self._held()[:11]  # the arrays up to `_consts`, in the same order
+        kernels.restart(0, self.n, mask, False, *held, obs, self._final_obs, self._final_state)
         return obs
 
     # ---- step --------------------------------------------------------------------------------
@@ -340,6 +356,7 @@ class QuadCore:
             raise ValueError(f"max_episode_steps must be a positive integer, got {max_steps!r}")
         self.ec[E_MAX_STEPS] = 0 if max_steps is None else int(max_steps)
         self.ec[E_ALWAYS_SUMMARY] = float(summary_every_step)
+        self._summary_every_step = bool(summary_every_step)
 
     def _new_outputs(self) -> tuple:
         """reward, terminated, truncated, info, counts, flags: empty arrays for one step."""
@@ -356,6 +373,11 @@ class QuadCore:
         the observation (for a caller that copies them out before the next step). Info arrays
         are key-major, so that each key is one contiguous array (vehicle-major, reading 16 keys
         cost 100 us at N = 4096)."""
+        obs, outs = self._advance(action, autoreset, fresh)
+        return StepResult(obs, *outs, self._final_obs, self._final_state, self._pending)
+
+    def _advance(self, action, autoreset: bool = False, fresh: bool = True) -> tuple:
+        """`step` without the StepResult (the single env's path: 1 us per step less)."""
         a = self.check_action(action)
         if self._noisy:
             self._refill_noise(self._everyone)
@@ -363,7 +385,7 @@ class QuadCore:
         self._ensure_table(self._k_hi)
         obs = np.empty((self.n, self.obs_dim), np.float32)
         outs = self._new_outputs() if fresh else self._outs
-        if not self.ec[E_ALWAYS_SUMMARY]:
+        if not self._summary_every_step:
             sf, si, sb = _SUMMARY_ROWS
             info, counts, flags = outs[3:]
             info[sf:], counts[si:], flags[sb:] = 0.0, 0, False
@@ -372,7 +394,7 @@ class QuadCore:
             kernels.step_parallel(*args)
         else:
             kernels.step(0, self.n, *args)
-        return StepResult(obs, *outs, self._final_obs, self._final_state, self._pending)
+        return obs, outs
 
     @staticmethod
     def info_dict(res: StepResult, summary: bool = False) -> dict[str, np.ndarray]:
@@ -390,10 +412,10 @@ class QuadCore:
         return out
 
     @staticmethod
-    def info_row(res: StepResult, i: int) -> dict:
+    def info_row(info: np.ndarray, counts: np.ndarray, flags: np.ndarray, i: int) -> dict:
         """Vehicle i's info as Python scalars, every key: the floats, then the counts, then the
         flags (one dict built at once: 3 us less per single-env step than in INFO_KEYS order;
         the rows match the keys by construction of the layout, so zip is not strict)."""
-        return dict(zip(_ROW_KEYS, res.info[:, i].tolist() + res.counts[:, i].tolist()
-                        + res.flags[:, i].tolist(), strict=False))
+        return dict(zip(_ROW_KEYS, info[:, i].tolist() + counts[:, i].tolist()
+                        + flags[:, i].tolist(), strict=False))
 

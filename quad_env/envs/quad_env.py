@@ -147,11 +147,12 @@ class QuadEnv(gym.Env):
         return obs, {"t": float(self.core.t[0])}
 
     def step(self, action):
-        res = self.core.step(action, fresh=False)  # copied out below
+        # the core's own output arrays (fresh=False), copied out below
+        obs, (reward, terminated, _, info, counts, flags) = self.core._advance(action, fresh=False)
         # The running episode summary rides along every step: the env cannot see the TimeLimit
         # around it, so whichever step ends the episode carries is_success and the metrics.
-        return (res.obs[0], float(res.reward[0]), bool(res.terminated[0]), False,
-                self.core.info_row(res, 0))
+        return (obs[0], float(reward[0]), bool(terminated[0]), False,
+                self.core.info_row(info, counts, flags, 0))
 
 
 _STEP_MASKS = tuple("_" + k for k in STEP_KEYS)  # gymnasium's vector info masks
