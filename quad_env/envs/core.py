@@ -173,16 +173,11 @@ class QuadCore:
         self._summary_every_step = True
         # the single env's step outputs, reused (it converts them to Python values at once)
         self._outs = self._new_outputs()
-        # ec, rc, tc and the observation bounds reach the compiled step as one array (each
-        # argument costs 0.2 us per call here): the attributes become views of it
-        self._consts = np.concatenate([self.ec, self.rc, self.tc, self._obs_lo])
         self._link()
 
     def _link(self) -> None:
-        """Make ec, rc, tc, the observation bounds and the cursors views of the arrays the
-        compiled step reads (again after unpickling: pickle copies views apart)."""
-        self.ec, self.rc, self.tc, self._obs_lo = np.split(
-            self._consts, np.cumsum([E_DIM, RC_DIM, checks.C_DIM]))
+        """Make the cursors views of the array the compiled step reads (again after
+        unpickling: pickle copies views apart)."""
         self.noise_idx, self.draws_idx = self._cursors
         self._held_args = None
 
@@ -217,8 +212,8 @@ class QuadCore:
         if self._held_args is None:
             self._held_args = (self.state, self.packed, self.packed_all, self.vb, self.noise,
                                self.draws, self._cursors, self.delay, self.ref, self._ends,
-                               self._consts, self._final_obs, self._final_state,
-                               self._pending)
+                               self.tc, self.ec, self.rc, self._obs_lo, self._final_obs,
+                               self._final_state, self._pending)
         return self._held_args
 
     # ---- views of the per-vehicle buffer --------------------------------------------------------
@@ -343,8 +338,9 @@ class QuadCore:
         if not mask.any():
             return obs
         self._refill(mask)
-        held = self._held()[:11]  # the arrays up to `_consts`, in the same order
-        kernels.restart(0, self.n, mask, False, *held, obs, self._final_obs, self._final_state)
+        held = self._held()[:10]  # the arrays up to `_ends`, in the same order
+        kernels.restart(0, self.n, mask, False, *held, self.ec, self.rc, self._obs_lo, obs,
+                        self._final_obs, self._final_state)
         return obs
 
     # ---- step --------------------------------------------------------------------------------

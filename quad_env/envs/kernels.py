@@ -26,11 +26,10 @@ from ..dynamics.layout import (P_INV_I, P_INV_MASS, P_IXX, P_KM, P_KT, P_MASS, P
 from ..energy import power_per_rotor
 from ..rotations import euler_zyx_to_quat_scalar, rotmat_rows
 from ..tasks import checks as C
-from .layout import (E_ACT_NOISE, E_DIM, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRAG, E_DT,
+from .layout import (E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRAG, E_DT,
                      E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
                      E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
                      E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, I_, RC_AIRBORNE_H, RC_ATT_SPREAD,
-                     RC_DIM,
                      RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND,
                      RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_SPAN_STEPS, RC_TAU,
                      RC_VEL_SPREAD, RC_WIND,
@@ -337,30 +336,22 @@ def _summary(i, vb, tc, ec, crashed, info, counts, flags):
     counts[I_STEPS, i] = int(vb[i, V_STEPS])
 
 
-@inline
-def _unpack(consts, cursors):
-    """The env, reset and task constants and the observation's lower bounds (views of
-    `consts`), the noise and reset-draw cursors (rows of `cursors`): one argument each, since
-    every argument costs the call 0.2 us here (layout: `QuadCore._consts`)."""
-    e1 = E_DIM + RC_DIM
-    e2 = e1 + C.C_DIM
-    return (consts[:E_DIM], consts[E_DIM:e1], consts[e1:e2], consts[e2:], cursors[0],
-            cursors[1])
-
-
 @jit  # not inlined into step_parallel: numba's parfor analysis trips over IR-inlined tuples
 def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, state, packed,
-         packed_all, vb, noise, draws, cursors, delay, ref, ends, consts, final_obs, final_state,
-         pending):
-    """Vehicles lo .. hi - 1, one core (one call per block: passing 25 arrays costs reference
-    counting, measured 70 ns per vehicle-step when it was one call per vehicle).
+         packed_all, vb, noise, draws, cursors, delay, ref, ends, tc, ec, rc, obs_lo, final_obs,
+         final_state, pending):
+    """Vehicles lo .. hi - 1, one core (one call per block: passing 28 arrays costs reference
+    counting, measured 70 ns per vehicle-step when it was one call per vehicle). `cursors`:
+    the next row of each vehicle's noise block and of its reset-draw block (one argument, as
+    each costs the call 0.2 us here; passing ec, rc, tc and obs_lo as views of one array too
+    made the step 4 % slower at N = 4096).
 
     With `autoreset`, a vehicle whose episode ended is restarted in the same call (`restart`);
     pending[i] is left True where its buffered draws ran out (Python refills them and calls
     `restart` for those), False elsewhere. Python passes int64 bounds and one bool, as this
     does to `restart`, so that one compiled version serves every caller (a literal argument
     compiles another: measured 65 s each on this machine)."""
-    ec, rc, tc, obs_lo, noise_idx, _ = _unpack(consts, cursors)
+    noise_idx = cursors[0]
     params = packed_all if rc[RC_RANDOMIZE] > 0 else packed
     for i in range(lo, hi):
         _step_one(i, a, state, params, vb, noise, noise_idx, delay, ref, ends, tc, ec, obs_lo,
@@ -369,7 +360,7 @@ def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, st
         for i in range(lo, hi):
             pending[i] = term[i] or trunc[i]
         restart(lo, hi, pending, autoreset, state, packed, packed_all, vb, noise, draws, cursors,
-                delay, ref, ends, consts, obs, final_obs, final_state)
+                delay, ref, ends, ec, rc, obs_lo, obs, final_obs, final_state)
 
 
 #: Vehicles per parallel work item.
@@ -378,27 +369,27 @@ BLOCK = 64
 
 @jit_parallel
 def step_parallel(autoreset, a, obs, reward, term, trunc, info, counts, flags, state, packed,
-                  packed_all, vb, noise, draws, cursors, delay, ref, ends, consts, final_obs,
-                  final_state, pending):
+                  packed_all, vb, noise, draws, cursors, delay, ref, ends, tc, ec, rc, obs_lo,
+                  final_obs, final_state, pending):
     """All vehicles spread over all cores, in blocks of BLOCK (see `step`)."""
     n = state.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
         lo = np.int64(b * BLOCK)
         step(lo, np.int64(min(n, lo + BLOCK)), autoreset, a, obs, reward, term, trunc, info,
              counts, flags, state, packed, packed_all, vb, noise, draws, cursors, delay, ref,
-             ends, consts, final_obs, final_state, pending)
+             ends, tc, ec, rc, obs_lo, final_obs, final_state, pending)
 
 
 @jit
 def restart(lo, hi, mask, copy_final, state, packed, packed_all, vb, noise, draws, cursors, delay,
-            ref, ends, consts, obs, final_obs, final_state):
+            ref, ends, ec, rc, obs_lo, obs, final_obs, final_state):
     """New episodes, with their first observation in obs[i], for the vehicles i in lo .. hi - 1
     where mask[i], each from the next row of its block of reset draws and (noisy profiles) of
     its noise block; mask[i] is cleared where done and stays set where a block has no row left
     (for Python to refill from the vehicle's Generator, then call again). With `copy_final`,
     obs[i] and state[i] are first copied into final_obs[i] and final_state[i] (the finished
     episode's last observation and state)."""
-    ec, rc, _, obs_lo, noise_idx, draws_idx = _unpack(consts, cursors)
+    noise_idx, draws_idx = cursors[0], cursors[1]
     noisy = ec[E_NOISE] > 0
     for i in range(lo, hi):
         if not mask[i]:
