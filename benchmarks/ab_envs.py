@@ -4,16 +4,18 @@ Usage: python benchmarks/ab_envs.py --rev COMMIT [--num-envs 4096] [--task hover
        [--profile nominal] [--pairs 8]
 
 This machine's speed drifts by up to 2x within minutes, so runs of `bench_envs.py` minutes apart
-compare the machine as much as the code. Here both versions live in one process (the other
-commit's `quad_env` is extracted with `git archive` and imported as `quad_env_ab`; numba compiles
-it on the first run) and their timings alternate, A B B A ..., on the same jittered actions as
-`bench_envs.py`. Prints the median env-steps/s of each and the ratio of every pair.
+compare the machine as much as the code. Here both versions live in one process: the other
+commit's `quad_env` is extracted with `git archive`, this checkout's copied, both imported under
+other names and compiled afresh by numba (about two minutes); their timings alternate, A B B A
+..., on the same jittered actions as `bench_envs.py`. Prints the median env-steps/s of each and
+the ratio of every pair.
 """
 
 from __future__ import annotations
 
 import argparse
 import importlib
+import shutil
 import subprocess
 import sys
 import tempfile
@@ -22,19 +24,23 @@ from pathlib import Path
 
 import numpy as np
 
-from quad_env.envs.quad_env import QuadVectorEnv
-
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def load_other(rev: str, where: Path):
-    """The QuadVectorEnv class of commit `rev`, as package quad_env_ab under `where`."""
-    archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "quad_env"],
-                             check=True, capture_output=True).stdout
-    subprocess.run(["tar", "-x", "-C", str(where)], input=archive, check=True)
-    (where / "quad_env").rename(where / "quad_env_ab")
-    sys.path.insert(0, str(where))
-    return importlib.import_module("quad_env_ab.envs.quad_env").QuadVectorEnv
+def load(rev: str | None, name: str, where: Path):
+    """The QuadVectorEnv class of commit `rev` (None: this working tree), as package `name`
+    under `where`, compiled afresh in this process."""
+    if rev is None:
+        shutil.copytree(ROOT / "quad_env", where / name,
+                        ignore=shutil.ignore_patterns("__pycache__"))
+    else:
+        archive = subprocess.run(["git", "-C", str(ROOT), "archive", rev, "quad_env"],
+                                 check=True, capture_output=True).stdout
+        subprocess.run(["tar", "-x", "-C", str(where)], input=archive, check=True)
+        (where / "quad_env").rename(where / name)
+    if str(where) not in sys.path:
+        sys.path.insert(0, str(where))
+    return importlib.import_module(f"{name}.envs.quad_env").QuadVectorEnv
 
 
 def main(argv=None) -> None:
@@ -50,10 +56,14 @@ def main(argv=None) -> None:
     n = args.num_envs
     actions = np.random.default_rng(0).uniform(-0.05, 0.05, (64, n, 4)).astype(np.float32)
     with tempfile.TemporaryDirectory() as tmp:
-        envs = {"A (this checkout)": QuadVectorEnv, f"B ({args.rev})": load_other(args.rev,
-                                                                                  Path(tmp))}
-        for name, cls in envs.items():
-            env = cls(task=args.task, num_envs=n, max_episode_steps=500, profile=args.profile)
+        # Both are copies compiled in this process: against the installed package, loaded from
+        # numba's cache, the same code (--rev HEAD on a clean tree) measured 3 % to 5 % apart.
+        classes = {"A (this checkout)": load(None, "quad_env_a", Path(tmp)),
+                   f"B ({args.rev})": load(args.rev, "quad_env_b", Path(tmp))}
+        envs = {}
+        for name in classes:
+            env = classes[name](task=args.task, num_envs=n, max_episode_steps=500,
+                                profile=args.profile)
             env.reset(seed=0)
             for k in range(60):  # compiles, and leaves the start behind
                 env.step(actions[k % 64])
