@@ -125,7 +125,6 @@ class QuadCore:
         ec[E_OBS_POS], ec[E_OBS_VEL], ec[E_OBS_RATE] = (prof.obs_noise_pos, prof.obs_noise_vel,
                                                        prof.obs_noise_rate)
         ec[E_NOISE], ec[E_DELAY] = prof.per_step_noise, prof.action_delay_steps
-        ec[E_ALWAYS_SUMMARY] = 1.0
         self.ec = ec
         self.tc = task.constants()
         rc = np.zeros(RC_DIM)  # start distribution (draws: reset) and parameter mismatch
@@ -170,9 +169,9 @@ class QuadCore:
         self.vb[:, V_ACC:V_ACC + checks.A_DIM] = checks.A_FRESH
         self.vb[:, V_DECAY] = dynamics.kernels.motor_decay(self.packed[0], self.dt / substeps)
         self._noisy = bool(prof.per_step_noise)
-        self._summary_every_step = True
         # the single env's step outputs, reused (it converts them to Python values at once)
         self._outs = self._new_outputs()
+        self.set_time_limit(None, summary_every_step=True)  # the single env's; see the method
         self._link()
 
     def _link(self) -> None:
@@ -311,23 +310,20 @@ class QuadCore:
 
     def _refill(self, mask: np.ndarray) -> None:
         """Refill the empty blocks of reset draws, then of noise (noisy profiles), of the
-        vehicles in `mask`, each from its own Generator: in this order, the order in which a
-        restart uses them."""
-        empty = mask & (self.draws_idx >= RESET_BLOCK)
-        if empty.any():
-            for i in np.flatnonzero(empty):
-                self.draws[i] = self.rngs[i].random((RESET_BLOCK, RESET_DRAWS))
-                self.draws_idx[i] = 0
-        self._refill_noise(mask)
+        vehicles in `mask`: in this order, the order in which a restart uses them."""
+        self._refill_blocks(self.draws, self.draws_idx, mask, "random")
+        if self._noisy:
+            self._refill_blocks(self.noise, self.noise_idx, mask, "standard_normal")
 
-    def _refill_noise(self, mask: np.ndarray) -> None:
-        if not self._noisy:
-            return
-        empty = mask & (self.noise_idx >= NOISE_BLOCK)
+    def _refill_blocks(self, blocks: np.ndarray, cursor: np.ndarray, mask: np.ndarray,
+                       draw: str) -> None:
+        """blocks[i] anew from vehicle i's own Generator (its method `draw`), cursor[i] = 0,
+        for the vehicles in `mask` whose block has no row left."""
+        empty = mask & (cursor >= blocks.shape[1])
         if empty.any():
             for i in np.flatnonzero(empty):
-                self.noise[i] = self.rngs[i].standard_normal((NOISE_BLOCK, NOISE_DIM))
-                self.noise_idx[i] = 0
+                blocks[i] = getattr(self.rngs[i], draw)(blocks.shape[1:])
+                cursor[i] = 0
 
     def restart(self, mask: np.ndarray, obs: np.ndarray | None = None) -> np.ndarray:
         """New episodes (start state, perturbations) for the vehicles in `mask`, and their first
@@ -338,9 +334,9 @@ class QuadCore:
         if not mask.any():
             return obs
         self._refill(mask)
-        held = self._held()[:10]  # the arrays up to `_ends`, in the same order
-        kernels.restart(0, self.n, mask, False, *held, self.ec, self.rc, self._obs_lo, obs,
-                        self._final_obs, self._final_state)
+        kernels.restart(0, self.n, mask, False, self.state, self.packed, self.packed_all, self.vb,
+                        self.noise, self.draws, self._cursors, self.delay, self.ref, self._ends,
+                        self.ec, self.rc, self._obs_lo, obs, self._final_obs, self._final_state)
         return obs
 
     # ---- step --------------------------------------------------------------------------------
@@ -376,7 +372,7 @@ class QuadCore:
         """`step` without the StepResult (the single env's path: 1 us per step less)."""
         a = self.check_action(action)
         if self._noisy:
-            self._refill_noise(self._everyone)
+            self._refill_blocks(self.noise, self.noise_idx, self._everyone, "standard_normal")
         self._k_hi += 1
         self._ensure_table(self._k_hi)
         obs = np.empty((self.n, self.obs_dim), np.float32)

@@ -117,7 +117,7 @@ def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, 
             vb[i, V_ERR_AVG], vb[i, V_ERR_AVG + 1], vb[i, V_ERR_AVG + 2])
     j = 0
     for v in literal_unroll(vals):  # (measured: 2 % faster than indexing the tuple in a loop)
-        obs[i, j] = min(max(v, obs_lo[j]), -obs_lo[j])
+        obs[i, j] = _clip(v, obs_lo[j])
         j += 1
     for h in range(1, int(ec[E_N_PREV]) + 1):
         f = ref[h, k]
