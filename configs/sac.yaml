@@ -44,11 +44,16 @@ quad_env/Maneuver-v0:
   # warm start (evaluated before the first update), which these 100,000 steps do not beat.
   n_timesteps: !!float 1e5
   max_episode_steps: 2000  # 40 s: an episode from t = 0 reaches the 37 s touchdown
+  # memory, as the PPO Maneuver (configs/ppo.yaml): the last 16 observations. Without it the
+  # warm start touched down at 2.8 cm/s, nominal
+  frame_stack: 16
+  learning_rate: !!float 3e-5  # gentle, as the PPO Maneuver's fine-tuning
+  buffer_size: 600000      # 16 frames: 4 KB per observation, stored twice per transition
   learning_starts: 0       # the warm start fills the replay buffer with demonstrations
   target_entropy: -6.0     # about std 0.05 per rotor (the default -4 doubles it)
   ent_coef: auto_0.01      # start the temperature low: at 1 its entropy bonus swamps the reward
   # as the PPO Maneuver: first imitate the feedback baseline (agents/pretrain.py), from t = 0
-  pretrain: {agent: feedback, timesteps: !!float 1e6, epochs: 20, action_noise: 0.03}
+  pretrain: {agent: feedback, timesteps: !!float 6e5, epochs: 20, action_noise: 0.03}
   env_kwargs: {profile: perturbed, random_start_time: false}
   eval: {freq: 25000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 25000
