@@ -40,8 +40,10 @@ quad_env/Maneuver-v0:
   <<: *base
   # SAC did not improve on its warm start in any variant tried (each within 50,000 steps):
   # a fresh critic took the RMSE from 0.09 m to 3.9 m; critics fitted to the returns plus the
-  # demonstrations in the replay buffer (below) crashed every episode at 1.2 s. best/ keeps the
-  # warm start (evaluated before the first update), which these 100,000 steps do not beat.
+  # demonstrations in the replay buffer (below) crashed every episode at 1.2 s; with 16 frames
+  # and lr 3e-5 (below) the warm start landed 16/16 nominal and 12/16 perturbed, and no
+  # evaluation after 25,000 SAC steps landed any. best/ keeps the warm start (evaluated before
+  # the first update), which these 100,000 steps do not beat.
   n_timesteps: !!float 1e5
   max_episode_steps: 2000  # 40 s: an episode from t = 0 reaches the 37 s touchdown
   # memory, as the PPO Maneuver (configs/ppo.yaml): the last 16 observations. Without it the

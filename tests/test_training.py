@@ -93,6 +93,13 @@ def gym_obs_dim(env_id):
     return gym.make(env_id).observation_space.shape[0]
 
 
+def _default_sigint():
+    """In the child: SIGINT's default action, which Python turns into KeyboardInterrupt. A shell
+    starts background jobs with SIGINT ignored, and Python then leaves it ignored (a test run
+    started with `&` hung here until its timeout)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def test_sigint_leaves_a_loadable_checkpoint_and_a_resume_hint(tmp_path):
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
@@ -100,7 +107,7 @@ def test_sigint_leaves_a_loadable_checkpoint_and_a_resume_hint(tmp_path):
                              "ppo", "--env", "quad_env/Hover-v0", "--n-timesteps", "10000000",
                              "--run-dir", str(run), "--set", *TINY["ppo"][:5]],
                             cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=_default_sigint)
     deadline = time.time() + 120
     while time.time() < deadline and not list((run / "tb").rglob("events.out.tfevents*")):
         time.sleep(0.5)

@@ -37,7 +37,9 @@ FASTMATH = {"contract", "arcp", "nsz", "reassoc"}
 
 jit = njit(cache=CACHE, error_model="numpy", fastmath=FASTMATH)
 jit_parallel = njit(cache=CACHE, error_model="numpy", fastmath=FASTMATH, parallel=True)
-# Per-vehicle helpers are inlined at numba's IR level (no call overhead, no reference counting).
+# Per-vehicle helpers are inlined at numba's IR level (no call overhead). Their array parameters
+# are still reference counted where numba's NRT is on, as here: turning it off (as the env step
+# does, `quad_env.envs.kernels`) measured only 5 % faster rollouts, one core, N = 4096.
 inline = njit(cache=CACHE, error_model="numpy", fastmath=FASTMATH, inline="always")
 
 RK4, REPORT, EULER = 0, 1, 2  # integrator codes (layout.INTEGRATORS)

@@ -67,11 +67,17 @@ I_PHASE, I_STEPS = I_["phase"], I_["episode_steps"]  # counts
 I_TD, I_CRASHED, I_LANDED, I_SUCCESS, I_HAS_TD = (I_[k] for k in (  # flags
     "touchdown", "crashed", "landed", "is_success", "has_touchdown"))
 
-# The dynamics' floating-point flags (the dynamics are inlined here and must match rollout).
-_FLAGS = dict(cache=True, error_model="numpy", fastmath=dyn.FASTMATH)
+# The dynamics' floating-point flags (the dynamics are inlined here), and numba's reference
+# counting (NRT) off: every array here belongs to the Python caller, which holds it for the
+# whole call, and nothing here allocates (an array expression would not compile). With NRT on,
+# the array parameters of the inlined helpers and the views (state[i], ref[0, k], ...) left
+# about 44 atomic increments and decrements per vehicle-step that numba's pruning did not
+# remove: the step took 950 ns per vehicle-step against 600 ns without them (one core,
+# N = 4096, timings alternating in one process; README, "Speed").
+_FLAGS = dict(cache=True, error_model="numpy", fastmath=dyn.FASTMATH, _nrt=False)
 jit = njit(**_FLAGS)
-# Helpers are inlined at numba's IR level: a call that passes arrays costs reference counting
-# (measured: 270 ns of 990 per vehicle-step before inlining).
+# Helpers are inlined at numba's IR level (measured with NRT on: a call that passed arrays cost
+# 270 ns of 990 per vehicle-step).
 inline = njit(inline="always", **_FLAGS)
 jit_parallel = njit(parallel=True, **_FLAGS)
 
@@ -340,8 +346,8 @@ def _summary(i, vb, tc, ec, crashed, info, counts, flags):
 def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, state, packed,
          packed_all, vb, noise, draws, cursors, delay, ref, ends, tc, ec, rc, obs_lo, final_obs,
          final_state, pending):
-    """Vehicles lo .. hi - 1, one core (one call per block: passing 28 arrays costs reference
-    counting, measured 70 ns per vehicle-step when it was one call per vehicle). `cursors`:
+    """Vehicles lo .. hi - 1, one core (one call per block: with reference counting on, passing
+    the arrays cost 70 ns per vehicle-step when it was one call per vehicle). `cursors`:
     the next row of each vehicle's noise block and of its reset-draw block (one argument, as
     each costs the call 0.2 us here; passing ec, rc, tc and obs_lo as views of one array too
     made the step 4 % slower at N = 4096).
@@ -425,40 +431,47 @@ def all_finite(a):
 
 
 @inline
+def _signed(x):
+    """A uniform draw in [0, 1) mapped onto [-1, 1) (the start offsets and parameter factors)."""
+    return 2.0 * x - 1.0
+
+
+@inline
 def _reset_one(i, x, ref0, rc, packed, packed_all, state, vb, delay):
     """A new episode for vehicle i from the uniform draws x (layout: `QuadCore.restart`): start at
     reference row floor(x[0] rc[RC_SPAN_STEPS]), start state, parameter mismatch, mean wind, cleared
     buffer."""
     k = int(math.floor(x[0] * rc[RC_SPAN_STEPS]))  # on the control grid
-    u = 2.0 * x[1:13] - 1.0  # start offsets in [-1, 1] (times the spreads below)
     r = ref0[k]
     air = 0.0 if rc[RC_ON_GROUND] > 0 and r[R_POS + 2] <= 1e-9 else 1.0
     s = state[i]
     for q in range(3):
-        s[q] = r[R_POS + q] + air * u[q] * rc[RC_POS_SPREAD]
-        s[3 + q] = air * (r[R_VEL + q] + u[6 + q] * rc[RC_VEL_SPREAD])
-        s[10 + q] = air * u[9 + q] * rc[RC_RATE_SPREAD]
+        s[q] = r[R_POS + q] + air * _signed(x[1 + q]) * rc[RC_POS_SPREAD]
+        s[3 + q] = air * (r[R_VEL + q] + _signed(x[7 + q]) * rc[RC_VEL_SPREAD])
+        s[10 + q] = air * _signed(x[10 + q]) * rc[RC_RATE_SPREAD]
     s[2] = max(s[2], 0.0)
     tilt = air * rc[RC_ATT_SPREAD]
     s[6], s[7], s[8], s[9] = euler_zyx_to_quat_scalar(
-        u[3] * tilt, u[4] * tilt, r[R_YAW] + u[5] * rc[RC_YAW_SPREAD])
+        _signed(x[4]) * tilt, _signed(x[5]) * tilt, r[R_YAW] + _signed(x[6]) * rc[RC_YAW_SPREAD])
     for q in range(4):
         s[13 + q] = air * rc[RC_W_HOVER]
         for d in range(delay.shape[0]):
             delay[d, i, q] = s[13 + q]
     if rc[RC_RANDOMIZE] > 0:
-        pa, f = packed_all[i], 2.0 * x[13:20] - 1.0
-        pa[:] = packed[0]
-        pa[P_MASS] *= 1.0 + rc[RC_MASS] * f[0]
+        pa = packed_all[i]
+        for q in range(pa.shape[0]):  # (a slice assignment's error message would allocate)
+            pa[q] = packed[0, q]
+        pa[P_MASS] *= 1.0 + rc[RC_MASS] * _signed(x[13])
         for q in range(3):
-            pa[P_IXX + q] *= 1.0 + rc[RC_INERTIA] * f[1 + q]
+            pa[P_IXX + q] *= 1.0 + rc[RC_INERTIA] * _signed(x[14 + q])
             pa[P_INV_I + q] = 1.0 / pa[P_IXX + q]
         pa[P_INV_MASS] = 1.0 / pa[P_MASS]
-        pa[P_KT] *= 1.0 + rc[RC_KT] * f[4]
-        pa[P_KM] *= 1.0 + rc[RC_KM] * f[5]
-        pa[P_TAU] *= 1.0 + rc[RC_TAU] * f[6]
+        pa[P_KT] *= 1.0 + rc[RC_KT] * _signed(x[17])
+        pa[P_KM] *= 1.0 + rc[RC_KM] * _signed(x[18])
+        pa[P_TAU] *= 1.0 + rc[RC_TAU] * _signed(x[19])
     b = vb[i]
-    b[:] = 0.0
+    for q in range(b.shape[0]):
+        b[q] = 0.0
     mag, ang = x[20] * rc[RC_WIND], x[21] * 2.0 * np.pi
     b[V_WIND], b[V_WIND + 1] = mag * math.cos(ang), mag * math.sin(ang)
     b[V_TOUCHDOWN] = np.nan

@@ -10,8 +10,8 @@ config:
     norm_obs: true
     norm_reward: false
     clip_obs: 10.0
-  learning_rate: 0.0003
-  buffer_size: 1000000
+  learning_rate: 3.0e-05
+  buffer_size: 600000
   learning_starts: 0
   batch_size: 256
   tau: 0.005
@@ -36,10 +36,11 @@ config:
     - perturbed
   n_timesteps: 100000
   max_episode_steps: 2000
+  frame_stack: 16
   target_entropy: -6.0
   pretrain:
     agent: feedback
-    timesteps: 1000000.0
+    timesteps: 600000.0
     epochs: 20
     action_noise: 0.03
   checkpoint_freq: 25000
