@@ -2,6 +2,7 @@
 autoreset included) and the SB3 adapter.
 
 Usage: python benchmarks/bench_envs.py [--env quad_env/Hover-v0] [--steps 20000]
+       [--profile nominal] [--sizes 1 64 1024 4096]
 Prints a Markdown table of what this machine measured. Actions (Hover, from its start):
 - jitter: the hover command plus fresh uniform noise of +/-0.05 every step (cycled from 64
   pre-drawn arrays): diverse states like a flying policy's; resets mostly at the 500-step limit;
@@ -9,9 +10,10 @@ Prints a Markdown table of what this machine measured. Actions (Hover, from its 
   about 3 % of them end their episode and reset every step (a worst case for resets);
 - hover: the hover command exactly (nothing varies: libm's exp and atan2 take their fast paths
   on the exact zeros, so this is an upper bound).
-Each vector row is the median of 3 runs of at least 200 steps (this machine's timings vary by
-+/- 20 % from run to run); the column "ends/step" is the fraction of vehicles whose episode
-ended per step.
+Each vector row is the median of 3 runs of a whole number of 256-step blocks (at least one:
+the noisy profiles draw each vehicle's noise 256 steps at a time, so every run pays the same
+share of that; this machine's timings vary by +/- 20 % from run to run); the column
+"ends/step" is the fraction of vehicles whose episode ended per step.
 """
 
 from __future__ import annotations
@@ -19,13 +21,15 @@ from __future__ import annotations
 import argparse
 import os
 import platform
+import sys
 import time
 
 import gymnasium as gym
 import numpy as np
 
 import quad_env  # noqa: F401
-from quad_env.envs import SB3VecEnv
+from quad_env.envs import PROFILES, SB3VecEnv
+from quad_env.envs.core import NOISE_BLOCK
 
 
 def action_bank(n: int, mode: str) -> np.ndarray:
@@ -40,8 +44,8 @@ def action_bank(n: int, mode: str) -> np.ndarray:
     raise ValueError(f"unknown action mode {mode!r}; expected jitter, offset or hover")
 
 
-def bench_single(env_id, steps, mode="jitter"):
-    env = gym.make(env_id)
+def bench_single(env_id, steps, profile, mode="jitter"):
+    env = gym.make(env_id, profile=profile)
     env.reset(seed=0)
     bank = action_bank(1, mode)[:, 0]
     env.step(bank[0])  # compile (or load the compiled code) outside the timing
@@ -53,16 +57,16 @@ def bench_single(env_id, steps, mode="jitter"):
     return steps / (time.perf_counter() - t0)
 
 
-def bench_vector(env_id, n, total, sb3=False, mode="jitter"):
+def bench_vector(env_id, n, total, profile, sb3=False, mode="jitter"):
     """(env-steps/s, fraction of vehicles whose episode ended per step)."""
     if sb3:
-        env = SB3VecEnv.make(env_id, n, max_episode_steps=500)
+        env = SB3VecEnv.make(env_id, n, max_episode_steps=500, profile=profile)
         env.reset()
     else:
-        env = gym.make_vec(env_id, num_envs=n, max_episode_steps=500)
+        env = gym.make_vec(env_id, num_envs=n, max_episode_steps=500, profile=profile)
         env.reset(seed=0)
     bank = action_bank(n, mode)
-    steps = max(200, total // n)
+    steps = NOISE_BLOCK * max(1, round(total / n / NOISE_BLOCK))
     env.step(bank[0])
     rates, ends = [], 0
     for _ in range(3):
@@ -84,17 +88,20 @@ def main(argv=None):
     ap.add_argument("--env", default="quad_env/Hover-v0", help="environment id")
     ap.add_argument("--steps", type=int, default=20_000, help="env-steps per measurement")
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096])
+    ap.add_argument("--profile", default="nominal", choices=sorted(PROFILES))
     args = ap.parse_args(argv)
-    print(f"# {args.env}, {platform.machine()}, {os.cpu_count()} cores; "
-          f"`python benchmarks/bench_envs.py --steps {args.steps}`")
+    print(f"# {args.env}, profile {args.profile}, {platform.machine()}, {os.cpu_count()} cores, "
+          f"{time.strftime('%Y-%m-%d %H:%M %Z')}; "
+          f"`python benchmarks/bench_envs.py {' '.join(sys.argv[1:] if argv is None else argv)}`")
     print("| interface | N | actions | ends/step | env-steps/s |")
     print("|---|---:|---|---:|---:|")
-    print(f"| gymnasium.make | 1 | jitter | - | {bench_single(args.env, args.steps):,.0f} |")
+    rate = bench_single(args.env, args.steps, args.profile)
+    print(f"| gymnasium.make | 1 | jitter | - | {rate:,.0f} |")
     rows = [("native vector env", n, False, "jitter") for n in args.sizes]
     rows += [("SB3 adapter", n, True, "jitter") for n in (64, 1024)]
     rows += [("native vector env", 4096, False, m) for m in ("offset", "hover")]
     for name, n, sb3, mode in rows:
-        rate, ends = bench_vector(args.env, n, args.steps * 10, sb3, mode)
+        rate, ends = bench_vector(args.env, n, args.steps * 10, args.profile, sb3, mode)
         print(f"| {name} | {n} | {mode} | {ends:.2%} | {rate:,.0f} |")
 
 

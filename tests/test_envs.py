@@ -113,7 +113,7 @@ def test_autoreset_when_buffered_draws_run_out(monkeypatch):
 def _assert_equals_single_envs(venv, env_id, steps, seed, **kwargs):
     """Sub-env i of `venv` (perturbed, seeded `seed`) equals a single env seeded seed + i on the
     same actions, autoresets included: every step key at every step, summaries where an
-    episode ended and nowhere else, final observations, dtypes."""
+    episode ended and nowhere else, final observations and states, dtypes."""
     n, limit = venv.num_envs, venv.max_episode_steps
     rng = np.random.default_rng(2)
     acts = rng.uniform(-0.3, 0.3, (steps, n, 4)).astype(np.float32)
@@ -122,9 +122,14 @@ def _assert_equals_single_envs(venv, env_id, steps, seed, **kwargs):
     vobs, _ = venv.reset(seed=seed)
     sobs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
     np.testing.assert_array_equal(vobs, np.stack(sobs))
-    resets = 0
+    resets, kept = 0, []
     for k in range(steps):
         vobs, vr, vte, vtr, vinfo = venv.step(acts[k])
+        if vte.any() or vtr.any():  # the last states: zero rows where no episode ended
+            done = vte | vtr
+            assert vinfo["_final_state"].tolist() == done.tolist()
+            assert not vinfo["final_state"][~done].any()
+            kept.append((vinfo["final_state"], vinfo["final_state"].copy()))
         for i, e in enumerate(singles):
             o, r, te, tr, info = e.step(acts[k, i])
             assert r == vr[i] and te == vte[i] and tr == vtr[i]
@@ -133,6 +138,7 @@ def _assert_equals_single_envs(venv, env_id, steps, seed, **kwargs):
             if te or tr:
                 resets += 1
                 np.testing.assert_array_equal(vinfo["final_obs"][i], o)
+                np.testing.assert_array_equal(vinfo["final_state"][i], e.unwrapped.core.state[0])
                 for key in SUMMARY_KEYS:  # the episode summary, only where one ended
                     assert vinfo[key][i] == info[key] and vinfo["_" + key][i], key
                 o, _ = e.reset()
@@ -143,6 +149,8 @@ def _assert_equals_single_envs(venv, env_id, steps, seed, **kwargs):
         if vte.any() or vtr.any():
             dtypes = {key: vinfo[key].dtype for key in STEP_KEYS + SUMMARY_KEYS}
     assert resets >= n  # autoresets were exercised
+    for arr, then in kept:  # each step's final states are its own: later steps leave them alone
+        np.testing.assert_array_equal(arr, then)
     assert all(dtypes[key] == np.dtype(bool) for key in BOOL_KEYS)
     assert all(dtypes[key] == np.dtype(np.int64) for key in INT_KEYS)
 

@@ -55,12 +55,13 @@ _ROW_KEYS = FLOAT_KEYS + INT_KEYS + BOOL_KEYS  # `info_row`
 
 
 class StepResult(NamedTuple):
-    """What `QuadCore.step` returns (all fresh arrays, except final_obs, final_state and pending,
-    which are the core's and valid until the next step): the observation, reward and episode
-    ends, the info arrays `info` (INFO_DIM, N) float64, `counts` (COUNT_DIM, N) int64 and
-    `flags` (FLAG_DIM, N) bool, rows in the order of FLOAT_KEYS, INT_KEYS and BOOL_KEYS; with
-    autoreset, the last observation and state of the episodes that ended (rows where
-    terminated | truncated) and the vehicles still to restart (`pending`)."""
+    """What `QuadCore.step` returns (all fresh arrays, except final_obs and pending, which are
+    the core's and valid until the next step, and final_state without autoreset): the
+    observation, reward and episode ends, the info arrays `info` (INFO_DIM, N) float64, `counts`
+    (COUNT_DIM, N) int64 and `flags` (FLAG_DIM, N) bool, rows in the order of FLOAT_KEYS,
+    INT_KEYS and BOOL_KEYS; with autoreset, the last observation and state of the episodes that
+    ended (rows where terminated | truncated; final_state is zero in the other rows) and the
+    vehicles still to restart (`pending`)."""
 
     obs: np.ndarray
     reward: np.ndarray
@@ -211,8 +212,7 @@ class QuadCore:
         if self._held_args is None:
             self._held_args = (self.state, self.packed, self.packed_all, self.vb, self.noise,
                                self.draws, self._cursors, self.delay, self.ref, self._ends,
-                               self.tc, self.ec, self.rc, self._obs_lo, self._final_obs,
-                               self._final_state, self._pending)
+                               self.tc, self.ec, self.rc, self._obs_lo, self._final_obs)
         return self._held_args
 
     # ---- views of the per-vehicle buffer --------------------------------------------------------
@@ -318,11 +318,13 @@ class QuadCore:
     def _refill_blocks(self, blocks: np.ndarray, cursor: np.ndarray, mask: np.ndarray,
                        draw: str) -> None:
         """blocks[i] anew from vehicle i's own Generator (its method `draw`), cursor[i] = 0,
-        for the vehicles in `mask` whose block has no row left."""
+        for the vehicles in `mask` whose block has no row left. The Generator writes into the
+        block itself (`out=`: the same numbers as drawing a new array, without the copy; 4096
+        blocks of noise took 300 ms rather than 340 here)."""
         empty = mask & (cursor >= blocks.shape[1])
         if empty.any():
             for i in np.flatnonzero(empty):
-                blocks[i] = getattr(self.rngs[i], draw)(blocks.shape[1:])
+                getattr(self.rngs[i], draw)(out=blocks[i])
                 cursor[i] = 0
 
     def restart(self, mask: np.ndarray, obs: np.ndarray | None = None) -> np.ndarray:
@@ -365,11 +367,12 @@ class QuadCore:
         the observation (for a caller that copies them out before the next step). Info arrays
         are key-major, so that each key is one contiguous array (vehicle-major, reading 16 keys
         cost 100 us at N = 4096)."""
-        obs, outs = self._advance(action, autoreset, fresh)
-        return StepResult(obs, *outs, self._final_obs, self._final_state, self._pending)
+        obs, outs, final_state = self._advance(action, autoreset, fresh)
+        return StepResult(obs, *outs, self._final_obs, final_state, self._pending)
 
     def _advance(self, action, autoreset: bool = False, fresh: bool = True) -> tuple:
-        """`step` without the StepResult (the single env's path: 1 us per step less)."""
+        """`step` without the StepResult (the single env's path: 1 us per step less): obs,
+        the outputs, the final state."""
         a = self.check_action(action)
         if self._noisy:
             self._refill_blocks(self.noise, self.noise_idx, self._everyone, "standard_normal")
@@ -381,12 +384,14 @@ class QuadCore:
             sf, si, sb = _SUMMARY_ROWS
             info, counts, flags = outs[3:]
             info[sf:], counts[si:], flags[sb:] = 0.0, 0, False
-        args = (bool(autoreset), a, obs, *outs, *self._held())
+        # with autoreset, a fresh final state (N, 17), filled in the compiled step
+        final_state = np.empty_like(self._final_state) if autoreset else self._final_state
+        args = (bool(autoreset), a, obs, *outs, *self._held(), final_state, self._pending)
         if self._parallel:
             kernels.step_parallel(*args)
         else:
             kernels.step(0, self.n, *args)
-        return obs, outs
+        return obs, outs, final_state
 
     @staticmethod
     def info_dict(res: StepResult, summary: bool = False) -> dict[str, np.ndarray]:

@@ -354,7 +354,9 @@ def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, st
 
     With `autoreset`, a vehicle whose episode ended is restarted in the same call (`restart`);
     pending[i] is left True where its buffered draws ran out (Python refills them and calls
-    `restart` for those), False elsewhere. Python passes int64 bounds and one bool, as this
+    `restart` for those), False elsewhere; final_state[i] is its last state, zero for the
+    vehicles whose episode goes on (filled here, in parallel: zeroing and gathering the rows in
+    numpy cost 40 to 90 us per step at N = 4096). Python passes int64 bounds and one bool, as this
     does to `restart`, so that one compiled version serves every caller (a literal argument
     compiles another: measured 65 s each on this machine)."""
     noise_idx = cursors[0]
@@ -365,6 +367,9 @@ def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, st
     if autoreset:
         for i in range(lo, hi):
             pending[i] = term[i] or trunc[i]
+            if not pending[i]:  # still flying: a zero row (a finished one's is its last state)
+                for j in range(final_state.shape[1]):
+                    final_state[i, j] = 0.0
         restart(lo, hi, pending, autoreset, state, packed, packed_all, vb, noise, draws, cursors,
                 delay, ref, ends, ec, rc, obs_lo, obs, final_obs, final_state)
 

@@ -148,7 +148,8 @@ class QuadEnv(gym.Env):
 
     def step(self, action):
         # the core's own output arrays (fresh=False), copied out below
-        obs, (reward, terminated, _, info, counts, flags) = self.core._advance(action, fresh=False)
+        obs, (reward, terminated, _, info, counts, flags), _ = self.core._advance(
+            action, fresh=False)
         # The running episode summary rides along every step: the env cannot see the TimeLimit
         # around it, so whichever step ends the episode carries is_success and the metrics.
         return (obs[0], float(reward[0]), bool(terminated[0]), False,
@@ -225,9 +226,7 @@ class QuadVectorEnv(VectorEnv):
             infos["_final_obs"] = done
             # The simulator state at the end (for logging and recording, not for agents): an
             # (N, 17) array, zero where no episode ended, as gymnasium batches array infos.
-            final_state = np.zeros_like(res.final_state)
-            final_state[idx] = res.final_state[idx]
-            infos["final_state"] = final_state
+            infos["final_state"] = res.final_state
             infos["_final_state"] = done
             if res.pending.any():  # their buffered draws ran out: refilled, then restarted
                 core.restart(res.pending, obs)
