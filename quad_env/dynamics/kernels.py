@@ -1,7 +1,7 @@
 """Compiled (numba) 6-DOF quadrotor dynamics. Pure functions of (params, state, commands).
 
 Why numba: plain numpy RK4 runs ~2,700 single steps/s (Python overhead per step) and ~1e6
-vehicle-steps/s batched; a compiled loop removes both limits (README, "Speed"). Each vehicle is
+vehicle-steps/s batched; a compiled loop removes both limits (`docs/speed.md`). Each vehicle is
 integrated with its state held in scalars (tuples that LLVM keeps in registers), one vehicle
 after another; batches spread the vehicles over all cores. A vehicle therefore runs the very
 same instructions alone or in a batch of 4096, and gets the same bits.

@@ -6,7 +6,7 @@ range of vehicles on one core, `step_parallel` over all cores in blocks; `restar
 episodes, also inside `step` for the vehicles whose episode ended (same-step autoreset).
 Python (`QuadCore`) only validates the action, refills each vehicle's blocks of noise and reset
 draws from its own Generator when they run out, and builds the info dicts.
-Measured (README, "Speed"): the numpy version of this step ran 3,150 single steps/s and
+Measured (`docs/speed.md`): the numpy version of this step ran 3,150 single steps/s and
 323 k vehicle-steps/s at N = 4096.
 
 Layouts of every array: `quad_env.envs.layout`. The formulas are documented in the env
@@ -73,7 +73,7 @@ I_TD, I_CRASHED, I_LANDED, I_SUCCESS, I_HAS_TD = (I_[k] for k in (  # flags
 # the array parameters of the inlined helpers and the views (state[i], ref[0, k], ...) left
 # about 44 atomic increments and decrements per vehicle-step that numba's pruning did not
 # remove: the step took 950 ns per vehicle-step against 600 ns without them (one core,
-# N = 4096, timings alternating in one process; README, "Speed").
+# N = 4096, timings alternating in one process; `docs/speed.md`).
 _FLAGS = dict(cache=True, error_model="numpy", fastmath=dyn.FASTMATH, _nrt=False)
 jit = njit(**_FLAGS)
 # Helpers are inlined at numba's IR level (measured with NRT on: a call that passed arrays cost
