@@ -320,7 +320,7 @@ class QuadCore:
         """blocks[i] anew from vehicle i's own Generator (its method `draw`), cursor[i] = 0,
         for the vehicles in `mask` whose block has no row left. The Generator writes into the
         block itself (`out=`: the same numbers as drawing a new array, without the copy; 4096
-        blocks of noise took 300 ms rather than 340 here)."""
+        blocks of noise took 290 to 330 ms rather than 300 to 590 here)."""
         empty = mask & (cursor >= blocks.shape[1])
         if empty.any():
             for i in np.flatnonzero(empty):
