@@ -155,7 +155,8 @@ class QuadCore:
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
         self._parallel = n >= dynamics.PARALLEL_MIN_VEHICLES
-        # autoreset outputs of the compiled step (valid until the next step)
+        # autoreset outputs of the compiled step (valid until the next step); the final states
+        # go into a fresh array per step (`_advance`), this one stands in where none is written
         self._final_obs = np.zeros((n, self.obs_dim), np.float32)
         self._final_state = np.zeros((n, dynamics.STATE_DIM))
         self._pending = np.zeros(n, dtype=bool)
