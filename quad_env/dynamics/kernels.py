@@ -1,12 +1,14 @@
 """Compiled (numba) 6-DOF quadrotor dynamics. Pure functions of (params, state, commands).
 
 Why numba: plain numpy RK4 runs ~2,700 single steps/s (Python overhead per step) and ~1e6
-vehicle-steps/s batched; a compiled loop removes both limits (`docs/speed.md`). Each vehicle is
-integrated with its state held in scalars (tuples that LLVM keeps in registers), one vehicle
-after another; batches spread the vehicles over all cores. A vehicle therefore runs the very
-same instructions alone or in a batch of 4096, and gets the same bits.
-(Measured: an earlier structure-of-arrays design, SIMD over blocks of 32 vehicles, ran 1.1 M
-single and 9.8 M batched steps/s against this one's numbers in the README.)
+vehicle-steps/s batched; a compiled loop removes both limits (`docs/speed.md`). Vehicles are
+integrated in blocks of up to LANES, held in a lane buffer (structure of arrays, layout in
+`quad_env.dynamics.layout`), so that LLVM computes several vehicles at once in SIMD lanes
+(`advance_lanes`); batches spread the blocks over all cores. The arithmetic is strict IEEE (no
+fast-math), so a vehicle gets the same bits in a SIMD lane as in the scalar loop that takes a
+block's last vehicles or a lone vehicle: alone or in a batch of 4096, the same trajectory (a
+test checks it). (Measured: with fast-math's contractions the lanes and the scalar loop
+differed in the last bit after two steps.)
 
 Model (body frame b, world frame w, R = R(q) body to world):
     p' = v
@@ -25,22 +27,19 @@ import numpy as np
 from numba import njit, prange
 
 from ..rotations import rotmat_rows
-from .layout import (P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_INV_I, P_INV_MASS, P_IXX, P_IYY,
-                     P_IZZ, P_KM, P_KT, P_TAU, P_WMAX)
+from .layout import (L_CMD, L_DECAY, L_FORCE, L_PARAM, L_STATE, L_TORQUE, L_TOUCH, LANE_ROWS,
+                     LANES, P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_INV_I, P_INV_MASS, P_IXX,
+                     P_IYY, P_IZZ, P_KM, P_KT, P_TAU, P_WMAX, PARAM_DIM)
 
 CACHE = True  # compiled code is cached next to the sources (numba's __pycache__)
-# Fast-math without its no-NaN/no-inf assumptions (NaN marks "no touchdown" and non-finite
-# states must stay detectable): fused multiply-adds, reassociation, reciprocals. Measured +40 %
-# (9.0 M against 6.2 M vehicle-steps/s on one core). Every vehicle runs the same instructions,
-# so a vehicle still gets the same bits alone or in a batch (a test checks it).
-FASTMATH = {"contract", "arcp", "nsz", "reassoc"}
 
-jit = njit(cache=CACHE, error_model="numpy", fastmath=FASTMATH)
-jit_parallel = njit(cache=CACHE, error_model="numpy", fastmath=FASTMATH, parallel=True)
-# Per-vehicle helpers are inlined at numba's IR level (no call overhead). Their array parameters
-# are still reference counted where numba's NRT is on, as here: turning it off (as the env step
-# does, `quad_env.envs.kernels`) measured only 5 % faster rollouts, one core, N = 4096.
-inline = njit(cache=CACHE, error_model="numpy", fastmath=FASTMATH, inline="always")
+jit = njit(cache=CACHE, error_model="numpy")
+jit_parallel = njit(cache=CACHE, error_model="numpy", parallel=True)
+# Per-vehicle helpers are inlined at numba's IR level (no call overhead).
+inline = njit(cache=CACHE, error_model="numpy", inline="always")
+# The integrator over a lane buffer: no reference counting (nothing here allocates, and the
+# caller holds the buffer), so that the loop over the lanes is plain loads, arithmetic and stores.
+jit_lanes = njit(cache=CACHE, error_model="numpy", _nrt=False)
 
 RK4, REPORT, EULER = 0, 1, 2  # integrator codes (layout.INTEGRATORS)
 
@@ -153,44 +152,138 @@ def motor_decay(p, h):
 
 
 @inline
-def advance(p, s, w, c, fe, te, dt, substeps, integ, drag, ground, e_half):
-    """One control step of `dt` [s] for one vehicle: (s, w, touchdown speed or NaN).
+def _lanes3(W, row, j):
+    """Rows row .. row + 2 of lane j of the buffer W, as a tuple.
 
-    s: 13-tuple rigid state, w: 4-tuple rotor speeds, c: 4-tuple commands (already clipped),
-    fe, te: 3-tuples, e_half: motor_decay(p, dt / substeps). The touchdown speed is the
-    vertical speed [m/s] at the vehicle's first touchdown on the ground plane within the step.
-    """
-    h = dt / substeps
+    Explicit indices: with views of the buffer, or with loops over the rows, LLVM did not
+    vectorize the loop over the lanes."""
+    b = row * LANES + j
+    return W[b], W[b + LANES], W[b + 2 * LANES]
+
+
+@inline
+def _lanes4(W, row, j):
+    """Rows row .. row + 3 of lane j, as a tuple (see `_lanes3`)."""
+    b = row * LANES + j
+    return W[b], W[b + LANES], W[b + 2 * LANES], W[b + 3 * LANES]
+
+
+@inline
+def _lane_params(W, j):
+    """The PARAM_DIM parameters of lane j, as a tuple (derivative indexes it by constants)."""
+    return (_lanes4(W, L_PARAM, j) + _lanes4(W, L_PARAM + 4, j) + _lanes4(W, L_PARAM + 8, j)
+            + _lanes4(W, L_PARAM + 12, j) + _lanes4(W, L_PARAM + 16, j))
+
+
+@inline
+def _lane_state(W, j):
+    """(13-tuple rigid state, 4-tuple rotor speeds) of lane j."""
+    return ((_lanes3(W, L_STATE, j) + _lanes3(W, L_STATE + 3, j) + _lanes4(W, L_STATE + 6, j)
+             + _lanes3(W, L_STATE + 10, j)), _lanes4(W, L_STATE + 13, j))
+
+
+@inline
+def _lane_store(W, j, s, w):
+    """Write the state tuples s, w into lane j (explicit indices, as `_lanes3`)."""
+    b = L_STATE * LANES + j
+    W[b], W[b + LANES], W[b + 2 * LANES] = s[0], s[1], s[2]
+    W[b + 3 * LANES], W[b + 4 * LANES], W[b + 5 * LANES] = s[3], s[4], s[5]
+    W[b + 6 * LANES], W[b + 7 * LANES], W[b + 8 * LANES] = s[6], s[7], s[8]
+    W[b + 9 * LANES], W[b + 10 * LANES], W[b + 11 * LANES] = s[9], s[10], s[11]
+    W[b + 12 * LANES], W[b + 13 * LANES], W[b + 14 * LANES] = s[12], w[0], w[1]
+    W[b + 15 * LANES], W[b + 16 * LANES] = w[2], w[3]
+
+
+@inline
+def _substep_lane(W, j, h, integ, drag, ground):
+    """One substep h of the vehicle in lane j of the buffer W, in place (see `advance_lanes`)."""
+    p = _lane_params(W, j)
+    s, w = _lane_state(W, j)
+    c = _lanes4(W, L_CMD, j)
+    fe, te = _lanes3(W, L_FORCE, j), _lanes3(W, L_TORQUE, j)
+    e_half = W[L_DECAY * LANES + j]
     e_start = 1.0 if p[P_TAU] > 0.0 else 0.0  # an ideal motor is at its command
     e_full = e_half * e_half
-    touch = np.nan
+    z0, vz0 = s[2], s[5]
+    wa = _lag(w, c, e_start)
+    wc = _lag(w, c, e_full)
+    if integ == RK4:
+        wb = _lag(w, c, e_half)
+        k1 = derivative(p, s, wa, fe, te, drag)
+        k2 = derivative(p, _axpy(s, 0.5 * h, k1), wb, fe, te, drag)
+        k3 = derivative(p, _axpy(s, 0.5 * h, k2), wb, fe, te, drag)
+        k4 = derivative(p, _axpy(s, h, k3), wc, fe, te, drag)
+        s = _rk4_sum(s, h, k1, k2, k3, k4)
+    elif integ == REPORT:
+        s = _report_step(s, h, derivative(p, s, wa, fe, te, drag))
+    else:  # forward Euler
+        s = _axpy(s, h, derivative(p, s, wa, fe, te, drag))
+    qn = math.sqrt(s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9])
+    s = (s[0], s[1], s[2], s[3], s[4], s[5], s[6] / qn, s[7] / qn, s[8] / qn, s[9] / qn,
+         s[10], s[11], s[12])
+    if ground and s[2] < 0.0:
+        # Ground plane z = 0: no penetration, no bounce, friction stops sliding.
+        airborne = z0 > 0.0 or vz0 < 0.0
+        t = L_TOUCH * LANES + j
+        if airborne and s[5] < 0.0 and math.isnan(W[t]):
+            W[t] = -s[5]
+        s = (s[0], s[1], 0.0, 0.0, 0.0, max(s[5], 0.0), s[6], s[7], s[8], s[9],
+             0.0, 0.0, 0.0)
+    _lane_store(W, j, s, wc)
+
+
+@jit_lanes
+def advance_lanes(W, m, dt, substeps, integ, drag, ground):
+    """One control step of `dt` [s] for the vehicles in lanes 0 .. m - 1 of the lane buffer W
+    (layout: `quad_env.dynamics.layout`), in place: their states, and in row L_TOUCH the
+    vertical speed [m/s] at each one's first touchdown on the ground plane within the step
+    (NaN if none). Commands must be clipped already. One loop over the lanes per substep and
+    integrator, so that LLVM vectorizes it (it does not vectorize a loop that holds another)."""
+    for j in range(m):
+        W[L_TOUCH * LANES + j] = np.nan
+    h = dt / substeps
     for _ in range(substeps):
-        z0, vz0 = s[2], s[5]
-        wa = _lag(w, c, e_start)
-        wc = _lag(w, c, e_full)
         if integ == RK4:
-            wb = _lag(w, c, e_half)
-            k1 = derivative(p, s, wa, fe, te, drag)
-            k2 = derivative(p, _axpy(s, 0.5 * h, k1), wb, fe, te, drag)
-            k3 = derivative(p, _axpy(s, 0.5 * h, k2), wb, fe, te, drag)
-            k4 = derivative(p, _axpy(s, h, k3), wc, fe, te, drag)
-            s = _rk4_sum(s, h, k1, k2, k3, k4)
+            for j in range(m):
+                _substep_lane(W, j, h, RK4, drag, ground)
         elif integ == REPORT:
-            s = _report_step(s, h, derivative(p, s, wa, fe, te, drag))
-        else:  # forward Euler
-            s = _axpy(s, h, derivative(p, s, wa, fe, te, drag))
-        w = wc
-        qn = math.sqrt(s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9])
-        s = (s[0], s[1], s[2], s[3], s[4], s[5], s[6] / qn, s[7] / qn, s[8] / qn, s[9] / qn,
-             s[10], s[11], s[12])
-        if ground and s[2] < 0.0:
-            # Ground plane z = 0: no penetration, no bounce, friction stops sliding.
-            airborne = z0 > 0.0 or vz0 < 0.0
-            if airborne and s[5] < 0.0 and math.isnan(touch):
-                touch = -s[5]
-            s = (s[0], s[1], 0.0, 0.0, 0.0, max(s[5], 0.0), s[6], s[7], s[8], s[9],
-                 0.0, 0.0, 0.0)
-    return s, w, touch
+            for j in range(m):
+                _substep_lane(W, j, h, REPORT, drag, ground)
+        else:
+            for j in range(m):
+                _substep_lane(W, j, h, EULER, drag, ground)
+
+
+@inline
+def lanes_put_vehicle(W, j, p, decay):
+    """A vehicle's parameters p and motor decay factor into lane j (what stays the same from
+    step to step)."""
+    for r in range(PARAM_DIM):
+        W[(L_PARAM + r) * LANES + j] = p[r]
+    W[L_DECAY * LANES + j] = decay
+
+
+@inline
+def lanes_put_state(W, j, x):
+    """State x (17 values) into lane j."""
+    for r in range(17):
+        W[(L_STATE + r) * LANES + j] = x[r]
+
+
+@inline
+def lanes_put_inputs(W, j, c, fe):
+    """A step's inputs into lane j: clipped commands c (4 values), external force fe (3)."""
+    for r in range(4):
+        W[(L_CMD + r) * LANES + j] = c[r]
+    for r in range(3):
+        W[(L_FORCE + r) * LANES + j] = fe[r]
+
+
+@inline
+def lanes_get(W, j, x):
+    """The state of lane j into x (17 values)."""
+    for r in range(17):
+        x[r] = W[(L_STATE + r) * LANES + j]
 
 
 @inline
@@ -221,44 +314,51 @@ def vec3(a):
     return (a[0], a[1], a[2])
 
 
-CHUNK = 64  # vehicles advanced together, step by step (cache: their rows of the inputs)
+CHUNK = LANES  # vehicles advanced together, step by step, in one lane buffer
 
 
 @jit
 def _run_chunk(k, params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out,
                touch_out, bad):
-    """Vehicles of chunk k through all T steps, `states` updated in place; each step is also
-    recorded into out[t + 1] unless `out` has no rows. Time runs outside the vehicles, so each
-    step reads and writes contiguous rows (measured: vehicle-outer order was 3x slower at
-    N = 64, striding through memory). A non-finite command stops the chunk and leaves its flat
-    index in bad[0] (checked here rather than by a separate pass over the commands in numpy,
-    which cost 5 % of a rollout)."""
+    """Vehicles of chunk k through all T steps in a lane buffer, `states` updated at the end;
+    each step is also recorded into out[t + 1] unless `out` has no rows. Time runs outside the
+    vehicles, so each step reads and writes contiguous rows (measured: vehicle-outer order was
+    3x slower at N = 64, striding through memory). A non-finite command stops the chunk and
+    leaves its flat index in bad[0] (checked here rather than by a separate pass over the
+    commands in numpy, which cost 5 % of a rollout)."""
     n = states.shape[0]
     record = out.shape[0] > 0
     i0, i1 = k * CHUNK, min((k + 1) * CHUNK, n)
-    decay = np.empty(i1 - i0)  # per vehicle, once per call rather than once per step
-    for i in range(i0, i1):
-        decay[i - i0] = motor_decay(params[i if params.shape[0] > 1 else 0], dt / substeps)
+    m = i1 - i0
+    W = np.empty(LANE_ROWS * LANES)
+    for j in range(m):
+        p = params[i0 + j if params.shape[0] > 1 else 0]
+        lanes_put_vehicle(W, j, p, motor_decay(p, dt / substeps))  # once per call
+        lanes_put_state(W, j, states[i0 + j])
     for t in range(cmds.shape[0]):
         tf = t if fext.shape[0] > 1 else 0
         tt = t if text.shape[0] > 1 else 0
-        for i in range(i0, i1):
-            p = params[i if params.shape[0] > 1 else 0]
-            s, w = load_state(states[i])
+        for j in range(m):
+            i = i0 + j
             ct = cmds[t, i]
             if not (math.isfinite(ct[0]) and math.isfinite(ct[1]) and math.isfinite(ct[2])
                     and math.isfinite(ct[3])):
                 bad[0] = (t * n + i) * 4
+                for q in range(m):  # the states after the steps done
+                    lanes_get(W, q, states[i0 + q])
                 return
-            c = clip_cmds(ct, p[P_WMAX])
-            fe = vec3(fext[tf, i if fext.shape[1] > 1 else 0])
-            te = vec3(text[tt, i if text.shape[1] > 1 else 0])
-            s, w, touch = advance(p, s, w, c, fe, te, dt, substeps, integ, drag, ground,
-                                  decay[i - i0])
-            touch_out[t, i] = touch
-            store_state(states[i], s, w)
+            c = clip_cmds(ct, params[i if params.shape[0] > 1 else 0, P_WMAX])
+            lanes_put_inputs(W, j, c, fext[tf, i if fext.shape[1] > 1 else 0])
+            te = text[tt, i if text.shape[1] > 1 else 0]
+            for r in range(3):
+                W[(L_TORQUE + r) * LANES + j] = te[r]
+        advance_lanes(W, m, dt, substeps, integ, drag, ground)
+        for j in range(m):
+            touch_out[t, i0 + j] = W[L_TOUCH * LANES + j]
             if record:
-                store_state(out[t + 1, i], s, w)
+                lanes_get(W, j, out[t + 1, i0 + j])
+    for j in range(m):
+        lanes_get(W, j, states[i0 + j])
 
 
 @jit

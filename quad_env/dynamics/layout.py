@@ -37,3 +37,18 @@ P_INV_I = 17  # 17, 18, 19
 PARAM_DIM = 20
 
 INTEGRATORS = {"rk4": 0, "report": 1, "euler": 2}
+
+# Lane buffer: up to LANES vehicles in structure-of-arrays form, one flat float64 array of
+# LANE_ROWS rows of LANES values (row r, vehicle j at r * LANES + j), so that the compiled
+# integrator runs the vehicles side by side in SIMD lanes (`kernels.advance_lanes`). Flat with a
+# constant row length: LLVM then proves the rows apart and vectorizes the loop over vehicles
+# (with 2-D or separate arrays it gave up: "too many memory checks needed").
+LANES = 64
+L_STATE = 0  # 0:17, the state (layout above)
+L_PARAM = 17  # 17:37, the packed parameters
+L_CMD = 37  # 37:41, rotor commands [rad/s], clipped to [0, omega_max]
+L_FORCE = 41  # 41:44, external force, world [N]
+L_TORQUE = 44  # 44:47, external torque, world [N m]
+L_DECAY = 47  # motor_decay(p, dt / substeps)
+L_TOUCH = 48  # out: touchdown speed [m/s] within the step, NaN if none
+LANE_ROWS = 49

@@ -17,9 +17,11 @@ from .. import dynamics, vehicles
 from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
 from . import kernels
+from ..dynamics.layout import L_DECAY, L_PARAM, LANES, PARAM_DIM
 from .layout import (BOOL_KEYS, COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY,
                      E_DIM, E_DRAG, E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG,
                      E_KT_NOMINAL, E_MAX_STEPS, E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV,
+                     ENV_LANE_ROWS,
                      E_OBS_POS, E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX,
                      FLAG_DIM, FLOAT_KEYS, INFO_DIM, INFO_KEYS, INT_KEYS, RC_AIRBORNE_H,
                      RC_ATT_SPREAD, RC_DIM, RC_HALF_SUBSTEP, RC_INERTIA, RC_KM,
@@ -28,7 +30,7 @@ from .layout import (BOOL_KEYS, COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATT
                      REF_DIM,
                      REWARD_KEYS, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, STEP_BOOL_KEYS,
                      STEP_FLOAT_KEYS, STEP_INT_KEYS, SUMMARY_BOOL_KEYS, SUMMARY_FLOAT_KEYS,
-                     SUMMARY_INT_KEYS, SUMMARY_KEYS, VB_DIM, V_ACC, V_AIRBORNE, V_DECAY, V_ERR_AVG,
+                     SUMMARY_INT_KEYS, SUMMARY_KEYS, VB_DIM, V_ACC, V_AIRBORNE, V_ERR_AVG,
                      V_K, V_STEPS, V_TOUCHDOWN, V_WIND)
 from .profiles import Profile, resolve
 
@@ -146,6 +148,8 @@ class QuadCore:
         self.vb = np.zeros((n, VB_DIM))
         self.rngs: list[np.random.Generator] = [np.random.default_rng(i) for i in range(n)]
         self.delay = np.zeros((prof.action_delay_steps + 1, n, 4))
+        # the compiled step's scratch: one lane buffer per LANES vehicles (`kernels.step`)
+        self._lanes = np.zeros((-(-n // LANES), ENV_LANE_ROWS * LANES))
         self.noise = np.zeros((n, NOISE_BLOCK, NOISE_DIM))
         self.draws = np.zeros((n, RESET_BLOCK, RESET_DRAWS))
         # next row of each vehicle's noise block and of its reset-draw block (views of one
@@ -169,7 +173,10 @@ class QuadCore:
         self._tabulate(int(np.ceil((span + 2 * task.duration_s) / self.dt)) + 1)  # covers them
         self.vb[:, V_TOUCHDOWN] = np.nan
         self.vb[:, V_ACC:V_ACC + checks.A_DIM] = checks.A_FRESH
-        self.vb[:, V_DECAY] = dynamics.kernels.motor_decay(self.packed[0], self.dt / substeps)
+        # every lane holds its vehicle's parameters (written anew at each reset)
+        lanes = self._lanes.reshape(len(self._lanes), ENV_LANE_ROWS, LANES)
+        lanes[:, L_PARAM:L_PARAM + PARAM_DIM] = self.packed[0][:, None]
+        lanes[:, L_DECAY] = dynamics.kernels.motor_decay(self.packed[0], self.dt / substeps)
         self._noisy = bool(prof.per_step_noise)
         # the single env's step outputs, reused (it converts them to Python values at once)
         self._outs = self._new_outputs()
@@ -212,7 +219,8 @@ class QuadCore:
         cached (building it cost 1 us per step), dropped when the reference table grows."""
         if self._held_args is None:
             self._held_args = (self.state, self.packed, self.packed_all, self.vb, self.noise,
-                               self.draws, self._cursors, self.delay, self.ref, self._ends,
+                               self.draws, self._cursors, self.delay, self._lanes, self.ref,
+                               self._ends,
                                self.tc, self.ec, self.rc, self._obs_lo, self._final_obs)
         return self._held_args
 
@@ -338,8 +346,9 @@ class QuadCore:
             return obs
         self._refill(mask)
         kernels.restart(0, self.n, mask, False, self.state, self.packed, self.packed_all, self.vb,
-                        self.noise, self.draws, self._cursors, self.delay, self.ref, self._ends,
-                        self.ec, self.rc, self._obs_lo, obs, self._final_obs, self._final_state)
+                        self.noise, self.draws, self._cursors, self.delay, self._lanes, self.ref,
+                        self._ends, self.ec, self.rc, self._obs_lo, obs, self._final_obs,
+                        self._final_state)
         return obs
 
     # ---- step --------------------------------------------------------------------------------

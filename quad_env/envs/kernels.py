@@ -1,7 +1,8 @@
 """The compiled env step: action map, perturbations, dynamics, reference, termination, reward,
 task checks, metrics and observation for each vehicle, in one pass (numba).
 
-One function per vehicle (`_step_one`, `_reset_one`, `_observe_one`); `step` loops over a
+One function per vehicle (`_act_one` and `_evaluate_one` around the dynamics, which advance
+LANES vehicles at once in SIMD lanes; `_reset_one`, `_observe_one`); `step` loops over a
 range of vehicles on one core, `step_parallel` over all cores in blocks; `restart` starts new
 episodes, also inside `step` for the vehicles whose episode ended (same-step autoreset).
 Python (`QuadCore`) only validates the action, refills each vehicle's blocks of noise and reset
@@ -21,8 +22,8 @@ import numpy as np
 from numba import literal_unroll, njit, prange
 
 from ..dynamics import kernels as dyn
-from ..dynamics.layout import (P_INV_I, P_INV_MASS, P_IXX, P_KM, P_KT, P_MASS, P_TAU,
-                               P_WMAX)
+from ..dynamics.layout import (L_TOUCH, LANES, P_INV_I, P_INV_MASS, P_IXX, P_KM, P_KT, P_MASS,
+                               P_TAU, P_WMAX)
 from ..energy import power_per_rotor
 from ..rotations import euler_zyx_to_quat_scalar, rotmat_rows
 from ..tasks import checks as C
@@ -32,10 +33,10 @@ from .layout import (E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRA
                      E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, I_, RC_AIRBORNE_H, RC_ATT_SPREAD,
                      RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND,
                      RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_SPAN_STEPS, RC_TAU,
-                     RC_VEL_SPREAD, RC_WIND,
-                     RC_W_HOVER, RC_YAW_SPREAD, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, V_ACC,
-                     V_AIRBORNE, V_DECAY, V_ENERGY, V_ERR_AVG, V_GUST, V_K, V_LANDED, V_MAX_ERR,
-                     V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS, V_TOUCHDOWN, V_WIND)
+                     RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD, R_COS, R_PHASE, R_POS,
+                     R_SIN, R_VEL, R_YAW, V_ACC, V_AIRBORNE, V_ENERGY, V_ERR_AVG, V_GUST,
+                     V_K, V_LANDED, V_MAX_ERR, V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS,
+                     V_TOUCHDOWN, V_WIND, X_EFFORT, X_NOISE_ROW)
 
 # Reward weights (per step): every term is bounded so that a step of flight is always worth
 # more than zero and crashing early never pays (docs in the env docstring).
@@ -67,14 +68,18 @@ I_PHASE, I_STEPS = I_["phase"], I_["episode_steps"]  # counts
 I_TD, I_CRASHED, I_LANDED, I_SUCCESS, I_HAS_TD = (I_[k] for k in (  # flags
     "touchdown", "crashed", "landed", "is_success", "has_touchdown"))
 
-# The dynamics' floating-point flags (the dynamics are inlined here), and numba's reference
-# counting (NRT) off: every array here belongs to the Python caller, which holds it for the
-# whole call, and nothing here allocates (an array expression would not compile). With NRT on,
-# the array parameters of the inlined helpers and the views (state[i], ref[0, k], ...) left
-# about 44 atomic increments and decrements per vehicle-step that numba's pruning did not
+# Fast-math without its no-NaN/no-inf assumptions (NaN marks "no touchdown" and non-finite
+# states must stay detectable) for the env's own per-vehicle code, which runs the same scalar
+# instructions for every vehicle, alone or in a batch; the dynamics, which run in SIMD lanes,
+# are a separate function with strict arithmetic (`quad_env.dynamics.kernels`). And numba's
+# reference counting (NRT) off: every array here belongs to the Python caller, which holds it
+# for the whole call, and nothing here allocates (an array expression would not compile). With
+# NRT on, the array parameters of the inlined helpers and the views (state[i], ref[0, k], ...)
+# left about 44 atomic increments and decrements per vehicle-step that numba's pruning did not
 # remove: the step took 950 ns per vehicle-step against 600 ns without them (one core,
 # N = 4096, timings alternating in one process; `docs/speed.md`).
-_FLAGS = dict(cache=True, error_model="numpy", fastmath=dyn.FASTMATH, _nrt=False)
+FASTMATH = {"contract", "arcp", "nsz", "reassoc"}
+_FLAGS = dict(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
 jit = njit(**_FLAGS)
 # Helpers are inlined at numba's IR level (measured with NRT on: a call that passed arrays cost
 # 270 ns of 990 per vehicle-step).
@@ -190,11 +195,13 @@ def _command(x, ec):
 
 
 @inline
-def _step_one(i, a, state, params, vb, noise, noise_idx, delay, ref, ends, tc, ec, obs_lo, obs,
-              reward, term, trunc, info, counts, flags):
-    """One control step of vehicle i (see the module docstring). Its noise is the next row of
-    its noise block (which must have one left)."""
+def _act_one(i, j, W, a, state, params, vb, noise, noise_idx, delay, ec):
+    """The first half of vehicle i's control step: its action map, actuator noise and delay,
+    wind and gust, into lane j of the lane buffer W with its state (its parameters are there
+    since its reset; the dynamics then advance the whole block at once). Its noise is the next
+    row of its noise block (which must have one left)."""
     q = noise_idx[i]
+    W[X_NOISE_ROW * LANES + j] = q
     if ec[E_NOISE] > 0:
         noise_idx[i] = q + 1
     # ---- action map; out-of-range values act as the bound
@@ -202,7 +209,7 @@ def _step_one(i, a, state, params, vb, noise, noise_idx, delay, ref, ends, tc, e
     c1, e1 = _command(a[i, 1], ec)
     c2, e2 = _command(a[i, 2], ec)
     c3, e3 = _command(a[i, 3], ec)
-    eff = 0.25 * (e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3)
+    W[X_EFFORT * LANES + j] = 0.25 * (e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3)
     if ec[E_NOISE] > 0 and ec[E_ACT_NOISE] > 0:
         an = ec[E_ACT_NOISE]
         c0, c1 = c0 * (1.0 + an * noise[i, q, 12]), c1 * (1.0 + an * noise[i, q, 13])
@@ -221,14 +228,24 @@ def _step_one(i, a, state, params, vb, noise, noise_idx, delay, ref, ends, tc, e
             vb[i, V_GUST + r] = phi * vb[i, V_GUST + r] + g * noise[i, q, r]
     fe = (vb[i, V_WIND] + vb[i, V_GUST], vb[i, V_WIND + 1] + vb[i, V_GUST + 1],
           vb[i, V_WIND + 2] + vb[i, V_GUST + 2])
-    # ---- dynamics (ground plane on)
+    dyn.lanes_put_state(W, j, state[i])
     p = params[i if params.shape[0] > 1 else 0]
-    s, w = dyn.load_state(state[i])
-    cmd = dyn.clip_cmds((c0, c1, c2, c3), p[P_WMAX])
-    dt, substeps = ec[E_DT], int(ec[E_SUBSTEPS])
-    s, w, touch = dyn.advance(p, s, w, cmd, fe, (0.0, 0.0, 0.0), dt, substeps, int(ec[E_INTEG]),
-                              ec[E_DRAG] > 0, True, vb[i, V_DECAY])
-    dyn.store_state(state[i], s, w)
+    dyn.lanes_put_inputs(W, j, dyn.clip_cmds((c0, c1, c2, c3), p[P_WMAX]), fe)
+
+
+@inline
+def _evaluate_one(i, j, W, state, vb, noise, ref, ends, tc, ec, obs_lo, obs, reward, term,
+                  trunc, info, counts, flags):
+    """The second half of vehicle i's control step, once the dynamics advanced lane j of W:
+    its state back, then reference, termination, reward, task checks, metrics and observation
+    (see the module docstring)."""
+    x = state[i]
+    dyn.lanes_get(W, j, x)
+    s, w = dyn.load_state(x)
+    touch = W[L_TOUCH * LANES + j]
+    eff = W[X_EFFORT * LANES + j]
+    q = int(W[X_NOISE_ROW * LANES + j])
+    dt = ec[E_DT]
     vb[i, V_K] += 1.0
     vb[i, V_STEPS] += 1.0
     k = int(vb[i, V_K])
@@ -344,13 +361,15 @@ def _summary(i, vb, tc, ec, crashed, info, counts, flags):
 
 @jit  # not inlined into step_parallel: numba's parfor analysis trips over IR-inlined tuples
 def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, state, packed,
-         packed_all, vb, noise, draws, cursors, delay, ref, ends, tc, ec, rc, obs_lo, final_obs,
-         final_state, pending):
+         packed_all, vb, noise, draws, cursors, delay, lanes, ref, ends, tc, ec, rc, obs_lo,
+         final_obs, final_state, pending):
     """Vehicles lo .. hi - 1, one core (one call per block: with reference counting on, passing
-    the arrays cost 70 ns per vehicle-step when it was one call per vehicle). `cursors`:
-    the next row of each vehicle's noise block and of its reset-draw block (one argument, as
-    each costs the call 0.2 us here; passing ec, rc, tc and obs_lo as views of one array too
-    made the step 4 % slower at N = 4096).
+    the arrays cost 70 ns per vehicle-step when it was one call per vehicle), LANES at a time:
+    each vehicle's first half (`_act_one`) into lane buffer lanes[first vehicle // LANES], the
+    dynamics of all of them (`dyn.advance_lanes`, in SIMD lanes), each one's second half
+    (`_evaluate_one`). `cursors`: the next row of each vehicle's noise block and of its
+    reset-draw block (one argument, as each costs the call 0.2 us here; passing ec, rc, tc and
+    obs_lo as views of one array too made the step 4 % slower at N = 4096).
 
     With `autoreset`, a vehicle whose episode ended is restarted in the same call (`restart`);
     pending[i] is left True where its buffered draws ran out (Python refills them and calls
@@ -361,9 +380,16 @@ def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, st
     compiles another: measured 65 s each on this machine)."""
     noise_idx = cursors[0]
     params = packed_all if rc[RC_RANDOMIZE] > 0 else packed
-    for i in range(lo, hi):
-        _step_one(i, a, state, params, vb, noise, noise_idx, delay, ref, ends, tc, ec, obs_lo,
-                  obs, reward, term, trunc, info, counts, flags)
+    dt, substeps, integ, drag = ec[E_DT], int(ec[E_SUBSTEPS]), int(ec[E_INTEG]), ec[E_DRAG] > 0
+    for b0 in range(lo, hi, LANES):
+        b1 = min(b0 + LANES, hi)
+        W = lanes[b0 // LANES]
+        for i in range(b0, b1):
+            _act_one(i, i - b0, W, a, state, params, vb, noise, noise_idx, delay, ec)
+        dyn.advance_lanes(W, b1 - b0, dt, substeps, integ, drag, True)  # ground plane on
+        for i in range(b0, b1):
+            _evaluate_one(i, i - b0, W, state, vb, noise, ref, ends, tc, ec, obs_lo, obs,
+                          reward, term, trunc, info, counts, flags)
     if autoreset:
         for i in range(lo, hi):
             pending[i] = term[i] or trunc[i]
@@ -371,29 +397,29 @@ def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, st
                 for j in range(final_state.shape[1]):
                     final_state[i, j] = 0.0
         restart(lo, hi, pending, autoreset, state, packed, packed_all, vb, noise, draws, cursors,
-                delay, ref, ends, ec, rc, obs_lo, obs, final_obs, final_state)
+                delay, lanes, ref, ends, ec, rc, obs_lo, obs, final_obs, final_state)
 
 
-#: Vehicles per parallel work item.
-BLOCK = 64
+#: Vehicles per parallel work item: one lane buffer.
+BLOCK = LANES
 
 
 @jit_parallel
 def step_parallel(autoreset, a, obs, reward, term, trunc, info, counts, flags, state, packed,
-                  packed_all, vb, noise, draws, cursors, delay, ref, ends, tc, ec, rc, obs_lo,
-                  final_obs, final_state, pending):
+                  packed_all, vb, noise, draws, cursors, delay, lanes, ref, ends, tc, ec, rc,
+                  obs_lo, final_obs, final_state, pending):
     """All vehicles spread over all cores, in blocks of BLOCK (see `step`)."""
     n = state.shape[0]
     for b in prange((n + BLOCK - 1) // BLOCK):
         lo = np.int64(b * BLOCK)
         step(lo, np.int64(min(n, lo + BLOCK)), autoreset, a, obs, reward, term, trunc, info,
-             counts, flags, state, packed, packed_all, vb, noise, draws, cursors, delay, ref,
-             ends, tc, ec, rc, obs_lo, final_obs, final_state, pending)
+             counts, flags, state, packed, packed_all, vb, noise, draws, cursors, delay, lanes,
+             ref, ends, tc, ec, rc, obs_lo, final_obs, final_state, pending)
 
 
 @jit
 def restart(lo, hi, mask, copy_final, state, packed, packed_all, vb, noise, draws, cursors, delay,
-            ref, ends, ec, rc, obs_lo, obs, final_obs, final_state):
+            lanes, ref, ends, ec, rc, obs_lo, obs, final_obs, final_state):
     """New episodes, with their first observation in obs[i], for the vehicles i in lo .. hi - 1
     where mask[i], each from the next row of its block of reset draws and (noisy profiles) of
     its noise block; mask[i] is cleared where done and stays set where a block has no row left
@@ -413,7 +439,8 @@ def restart(lo, hi, mask, copy_final, state, packed, packed_all, vb, noise, draw
         if draws_idx[i] >= draws.shape[1] or (noisy and noise_idx[i] >= noise.shape[1]):
             continue
         mask[i] = False
-        _reset_one(i, draws[i, draws_idx[i]], ref[0], rc, packed, packed_all, state, vb, delay)
+        _reset_one(i, draws[i, draws_idx[i]], ref[0], rc, packed, packed_all, state, vb, delay,
+                   lanes)
         draws_idx[i] += 1
         q = noise_idx[i]
         if noisy:
@@ -442,7 +469,7 @@ def _signed(x):
 
 
 @inline
-def _reset_one(i, x, ref0, rc, packed, packed_all, state, vb, delay):
+def _reset_one(i, x, ref0, rc, packed, packed_all, state, vb, delay, lanes):
     """A new episode for vehicle i from the uniform draws x (layout: `QuadCore.restart`): start at
     reference row floor(x[0] rc[RC_SPAN_STEPS]), start state, parameter mismatch, mean wind, cleared
     buffer."""
@@ -484,6 +511,7 @@ def _reset_one(i, x, ref0, rc, packed, packed_all, state, vb, delay):
         b[V_ACC + q] = C.A_FRESH[q]
     b[V_K] = k
     b[V_AIRBORNE] = 1.0 if s[2] > rc[RC_AIRBORNE_H] else 0.0
-    # one exp per episode, not per step
-    b[V_DECAY] = dyn.motor_decay(packed_all[i] if rc[RC_RANDOMIZE] > 0 else packed[0],
-                                 rc[RC_HALF_SUBSTEP])
+    # into the vehicle's lane: its parameters and motor decay (one exp per episode, not per step)
+    p = packed_all[i] if rc[RC_RANDOMIZE] > 0 else packed[0]
+    dyn.lanes_put_vehicle(lanes[i // LANES], i % LANES, p,
+                          dyn.motor_decay(p, rc[RC_HALF_SUBSTEP]))

@@ -6,6 +6,7 @@ simulator state. Info arrays (floats, counts, flags): what each step reports.
 
 from __future__ import annotations
 
+from ..dynamics.layout import LANE_ROWS
 from ..tasks.checks import A_DIM
 
 # ---- per-vehicle buffer
@@ -16,8 +17,13 @@ V_SQ_ERR, V_MAX_ERR, V_MAX_HEAD, V_ENERGY, V_RETURN, V_TOUCHDOWN = 9, 10, 11, 12
 V_AIRBORNE, V_LANDED = 15, 16  # flags 1/0: climbed above the airborne height; has landed
 V_K, V_STEPS = 17, 18  # reference index k (t = k dt) and steps in this episode (integers)
 V_ACC = 19  # 19:23 the task's accumulators (quad_env.tasks.checks A_*)
-V_DECAY = V_ACC + A_DIM  # the motor lag's decay per half substep (dynamics.kernels.motor_decay)
-VB_DIM = V_DECAY + 1
+VB_DIM = V_ACC + A_DIM
+
+# ---- lane buffers (N / LANES, ENV_LANE_ROWS * LANES) float64: the dynamics' rows
+# (quad_env.dynamics.layout), then the env's own per step: the effort term's mean squared
+# action deviation and the vehicle's row of its noise block
+X_EFFORT, X_NOISE_ROW = LANE_ROWS, LANE_ROWS + 1
+ENV_LANE_ROWS = LANE_ROWS + 2
 
 # ---- reference tables: (1 + previews, K, REF_DIM), row k = the reference at t = k dt (+ h)
 R_POS, R_VEL, R_YAW, R_PHASE, R_COS, R_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
