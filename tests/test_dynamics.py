@@ -123,20 +123,28 @@ def test_rk4_global_order_is_four():
 
 
 def test_batched_equals_single_runs_bit_for_bit():
+    """A vehicle gets the same bits in a batch (SIMD lanes) as alone (the scalar loop), touchdowns
+    included."""
     p = vehicles.get("ae352")
     rng = np.random.default_rng(0)
-    n, steps = 300, 50  # above PARALLEL_MIN_VEHICLES, and not a multiple of kernels.CHUNK
+    # above PARALLEL_MIN_VEHICLES; the last chunk of 46 ends in 2 vehicles that no 4-wide SIMD
+    # step takes (the scalar loop), as every lone vehicle
+    n, steps = 302, 50
     s = d.hover_state(p, n, pos_w=(0, 0, 5))
+    s[::2, 2], s[::2, 5] = 0.05, -0.5  # every other vehicle about to touch down
     s[:, 6:10] = euler_zyx_to_quat(*rng.uniform(-0.3, 0.3, (3, n)))
     s[:, 10:13] = rng.normal(0, 0.5, (n, 3))
     cmds = p.hover_rotor_speed * rng.uniform(0.8, 1.2, (steps, n, 4))
     params = [p.replace(mass=p.mass * f) for f in rng.uniform(0.9, 1.1, n)]
     kw = dict(drag=True, ground=True, ext_force_w=rng.normal(0, 0.1, (n, 3)))
-    batch = d.rollout(params, s, cmds, 0.01, substeps=2, **kw)
-    for i in (0, 1, 63, 64, 257, n - 1):
-        single = d.rollout(params[i], s[i:i + 1], cmds[:, i:i + 1], 0.01, substeps=2, drag=True,
-                           ground=True, ext_force_w=kw["ext_force_w"][i])
-        assert np.array_equal(batch[:, i], single[:, 0])
+    batch = d.simulate(params, s, cmds, 0.01, substeps=2, **kw)
+    assert np.isfinite(batch.touchdown_speed[:, ::2]).any(axis=0).all()
+    for i in range(n):
+        single = d.simulate(params[i], s[i:i + 1], cmds[:, i:i + 1], 0.01, substeps=2, drag=True,
+                            ground=True, ext_force_w=kw["ext_force_w"][i])
+        assert np.array_equal(batch.states[:, i], single.states[:, 0])
+        assert np.array_equal(batch.touchdown_speed[:, i], single.touchdown_speed[:, 0],
+                              equal_nan=True)
 
 
 def test_rollout_into_a_given_buffer():

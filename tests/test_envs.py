@@ -87,7 +87,8 @@ def test_pickle_round_trip(env_id):
 
 @pytest.mark.parametrize("env_id", IDS)
 def test_make_vec_is_native_and_equals_single_envs(env_id):
-    venv = gym.make_vec(env_id, num_envs=3, max_episode_steps=60, profile="perturbed")
+    # 6: four sub-envs in one 4-wide SIMD step of the dynamics, two in the scalar loop
+    venv = gym.make_vec(env_id, num_envs=6, max_episode_steps=60, profile="perturbed")
     assert isinstance(venv, QuadVectorEnv)
     _assert_equals_single_envs(venv, env_id, steps=150, seed=11)
 

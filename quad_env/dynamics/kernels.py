@@ -6,9 +6,11 @@ integrated in blocks of up to LANES, held in a lane buffer (structure of arrays,
 `quad_env.dynamics.layout`), so that LLVM computes several vehicles at once in SIMD lanes
 (`advance_lanes`); batches spread the blocks over all cores. The arithmetic is strict IEEE (no
 fast-math), so a vehicle gets the same bits in a SIMD lane as in the scalar loop that takes a
-block's last vehicles or a lone vehicle: alone or in a batch of 4096, the same trajectory (a
-test checks it). (Measured: with fast-math's contractions the lanes and the scalar loop
-differed in the last bit after two steps.)
+block's last vehicles or a lone vehicle, by the rules of IEEE arithmetic rather than by what
+the optimizer happens to do: alone or in a batch of 4096, the same trajectory (a test checks
+it). Fast-math measured no faster here (21.3 M vehicle-steps/s at N = 4096 between strict runs
+of 20.5 M and 17.3 M), and the fast-math scalar kernel this replaced differed from these lanes
+in the last bit after two steps.
 
 Model (body frame b, world frame w, R = R(q) body to world):
     p' = v
