@@ -107,7 +107,9 @@ ENV_DOC = """
       the height first reaches zero, more often during a downward fluctuation of the vertical
       speed, so a slower mean descent leaves more touchdowns within 1 cm/s (measured with the
       feedback baseline in `perturbed`, 150 episodes: 55 % -> 74 %; the Maneuver policies
-      were retrained).
+      were retrained). The dynamics moved to SIMD lanes with strict IEEE arithmetic
+      (2026-12-17): trajectories changed in the last bits only (the main job's table moved by
+      one printed digit, an energy of 0.614 -> 0.615 Wh).
 """
 
 
