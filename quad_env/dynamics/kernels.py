@@ -31,7 +31,7 @@ from numba import njit, prange
 from ..rotations import rotmat_rows
 from .layout import (L_CMD, L_DECAY, L_FORCE, L_PARAM, L_STATE, L_TORQUE, L_TOUCH, LANE_ROWS,
                      LANES, P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_INV_I, P_INV_MASS, P_IXX,
-                     P_IYY, P_IZZ, P_KM, P_KT, P_TAU, P_WMAX, PARAM_DIM)
+                     P_IYY, P_IZZ, P_KM, P_KT, P_TAU, P_WMAX, PARAM_DIM, STATE_DIM)
 
 CACHE = True  # compiled code is cached next to the sources (numba's __pycache__)
 
@@ -268,7 +268,7 @@ def lanes_put_vehicle(W, j, p, decay):
 @inline
 def lanes_put_state(W, j, x):
     """State x (17 values) into lane j."""
-    for r in range(17):
+    for r in range(STATE_DIM):
         W[(L_STATE + r) * LANES + j] = x[r]
 
 
@@ -284,7 +284,7 @@ def lanes_put_inputs(W, j, c, fe):
 @inline
 def lanes_get(W, j, x):
     """The state of lane j into x (17 values)."""
-    for r in range(17):
+    for r in range(STATE_DIM):
         x[r] = W[(L_STATE + r) * LANES + j]
 
 
