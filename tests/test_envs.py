@@ -93,6 +93,14 @@ def test_make_vec_is_native_and_equals_single_envs(env_id):
     _assert_equals_single_envs(venv, env_id, steps=150, seed=11)
 
 
+def test_make_vec_equals_single_envs_with_substeps_and_another_integrator():
+    """The dynamics' other loops over the SIMD lanes: two substeps of the report's scheme."""
+    kw = dict(substeps=2, integrator="report")
+    venv = gym.make_vec("quad_env/Hover-v0", num_envs=6, max_episode_steps=60,
+                        profile="perturbed", **kw)
+    _assert_equals_single_envs(venv, "quad_env/Hover-v0", steps=100, seed=3, **kw)
+
+
 def test_autoreset_when_buffered_draws_run_out(monkeypatch):
     """Blocks of 2 resets and 5 noise rows: restarts inside the compiled step alternate with
     restarts that wait for Python to refill a block; both give what single envs give, on the
