@@ -151,9 +151,10 @@ def _assert_equals_single_envs(venv, env_id, steps, seed, **kwargs):
                 for key in SUMMARY_KEYS:  # the episode summary, only where one ended
                     assert vinfo[key][i] == info[key] and vinfo["_" + key][i], key
                 o, _ = e.reset()
-            else:
+            else:  # no summary here: masked out, and zero where another sub-env's ended
                 assert not any(vinfo.get("_" + key, np.zeros(n, bool))[i]
                                for key in SUMMARY_KEYS)
+                assert not any(vinfo[key][i] for key in SUMMARY_KEYS if key in vinfo)
             np.testing.assert_array_equal(vobs[i], o)
         if vte.any() or vtr.any():
             dtypes = {key: vinfo[key].dtype for key in STEP_KEYS + SUMMARY_KEYS}

@@ -360,7 +360,6 @@ class QuadCore:
             raise ValueError(f"max_episode_steps must be a positive integer, got {max_steps!r}")
         self.ec[E_MAX_STEPS] = 0 if max_steps is None else int(max_steps)
         self.ec[E_ALWAYS_SUMMARY] = float(summary_every_step)
-        self._summary_every_step = bool(summary_every_step)
 
     def _new_outputs(self) -> tuple:
         """reward, terminated, truncated, info, counts, flags: empty arrays for one step."""
@@ -390,10 +389,6 @@ class QuadCore:
         self._ensure_table(self._k_hi)
         obs = np.empty((self.n, self.obs_dim), np.float32)
         outs = self._new_outputs() if fresh else self._outs
-        if not self._summary_every_step:
-            sf, si, sb = _SUMMARY_ROWS
-            info, counts, flags = outs[3:]
-            info[sf:], counts[si:], flags[sb:] = 0.0, 0, False
         # with autoreset, a fresh final state (N, 17), filled in the compiled step
         final_state = np.empty_like(self._final_state) if autoreset else self._final_state
         args = (bool(autoreset), a, obs, *outs, *self._held(), final_state, self._pending)

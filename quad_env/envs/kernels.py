@@ -34,9 +34,10 @@ from .layout import (E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRA
                      RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND,
                      RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_SPAN_STEPS, RC_TAU,
                      RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD, R_COS, R_PHASE, R_POS,
-                     R_SIN, R_VEL, R_YAW, V_ACC, V_AIRBORNE, V_ENERGY, V_ERR_AVG, V_GUST,
-                     V_K, V_LANDED, V_MAX_ERR, V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS,
-                     V_TOUCHDOWN, V_WIND, X_EFFORT, X_NOISE_ROW)
+                     R_SIN, R_VEL, R_YAW, STEP_BOOL_KEYS, STEP_FLOAT_KEYS, STEP_INT_KEYS, V_ACC,
+                     V_AIRBORNE, V_ENERGY, V_ERR_AVG, V_GUST, V_K, V_LANDED, V_MAX_ERR,
+                     V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS, V_TOUCHDOWN, V_WIND, X_EFFORT,
+                     X_NOISE_ROW)
 
 # Reward weights (per step): every term is bounded so that a step of flight is always worth
 # more than zero and crashing early never pays (docs in the env docstring).
@@ -67,6 +68,8 @@ I_R0 = I_["reward_position"]  # the 7 reward components follow in REWARD_KEYS or
 I_PHASE, I_STEPS = I_["phase"], I_["episode_steps"]  # counts
 I_TD, I_CRASHED, I_LANDED, I_SUCCESS, I_HAS_TD = (I_[k] for k in (  # flags
     "touchdown", "crashed", "landed", "is_success", "has_touchdown"))
+# the first summary row of the floats, counts and flags (after the step keys)
+S_FLOAT0, S_INT0, S_BOOL0 = len(STEP_FLOAT_KEYS), len(STEP_INT_KEYS), len(STEP_BOOL_KEYS)
 
 # Fast-math without its no-NaN/no-inf assumptions (NaN marks "no touchdown" and non-finite
 # states must stay detectable) for the env's own per-vehicle code, which runs the same scalar
@@ -334,8 +337,15 @@ def _evaluate_one(i, j, W, state, vb, noise, ref, ends, tc, ec, obs_lo, obs, rew
     flags[I_LANDED, i] = landed
     info[I_R0, i], info[I_R0 + 1, i], info[I_R0 + 2, i], info[I_R0 + 3, i] = r0, r1, r2, r3
     info[I_R0 + 4, i], info[I_R0 + 5, i], info[I_R0 + 6, i] = r4, r5, r6
-    if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:  # else the rows are left unset
+    if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:
         _summary(i, vb, tc, ec, crashed, info, counts, flags)
+    else:  # zero (here, in parallel: zeroing the rows in numpy cost 50 us per step at N = 4096)
+        for r in range(S_FLOAT0, info.shape[0]):
+            info[r, i] = 0.0
+        for r in range(S_INT0, counts.shape[0]):
+            counts[r, i] = 0
+        for r in range(S_BOOL0, flags.shape[0]):
+            flags[r, i] = False
     _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, q, vb, ref, ends,
                  ec, obs_lo, obs, True)
 
