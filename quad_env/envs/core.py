@@ -16,13 +16,13 @@ import numpy as np
 from .. import dynamics, vehicles
 from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
-from . import kernels
 from ..dynamics.layout import L_DECAY, L_PARAM, LANES, PARAM_DIM
+from . import kernels
 from .layout import (BOOL_KEYS, COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY,
                      E_DIM, E_DRAG, E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG,
                      E_KT_NOMINAL, E_MAX_STEPS, E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV,
-                     ENV_LANE_ROWS,
-                     E_OBS_POS, E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX,
+                     ENV_LANE_ROWS, E_OBS_POS, E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS,
+                     E_W_HOVER, E_W_MAX,
                      FLAG_DIM, FLOAT_KEYS, INFO_DIM, INFO_KEYS, INT_KEYS, RC_AIRBORNE_H,
                      RC_ATT_SPREAD, RC_DIM, RC_HALF_SUBSTEP, RC_INERTIA, RC_KM,
                      RC_KT, RC_MASS, RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD,
@@ -30,6 +30,7 @@ from .layout import (BOOL_KEYS, COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATT
                      REF_DIM,
                      REWARD_KEYS, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, STEP_BOOL_KEYS,
                      STEP_FLOAT_KEYS, STEP_INT_KEYS, SUMMARY_BOOL_KEYS, SUMMARY_FLOAT_KEYS,
+                     SUMMARY_ROWS,
                      SUMMARY_INT_KEYS, SUMMARY_KEYS, VB_DIM, V_ACC, V_AIRBORNE, V_ERR_AVG,
                      V_K, V_STEPS, V_TOUCHDOWN, V_WIND)
 from .profiles import Profile, resolve
@@ -50,9 +51,6 @@ NOISE_DIM = 16
 RESET_DRAWS = 22
 RESET_BLOCK = 16
 
-
-# rows of the summary keys in the floats, counts and flags arrays (after the step keys)
-_SUMMARY_ROWS = (len(STEP_FLOAT_KEYS), len(STEP_INT_KEYS), len(STEP_BOOL_KEYS))
 _ROW_KEYS = FLOAT_KEYS + INT_KEYS + BOOL_KEYS  # `info_row`
 
 
@@ -220,8 +218,8 @@ class QuadCore:
         if self._held_args is None:
             self._held_args = (self.state, self.packed, self.packed_all, self.vb, self.noise,
                                self.draws, self._cursors, self.delay, self._lanes, self.ref,
-                               self._ends,
-                               self.tc, self.ec, self.rc, self._obs_lo, self._final_obs)
+                               self._ends, self.tc, self.ec, self.rc, self._obs_lo,
+                               self._final_obs)
         return self._held_args
 
     # ---- views of the per-vehicle buffer --------------------------------------------------------
@@ -402,7 +400,7 @@ class QuadCore:
     def info_dict(res: StepResult, summary: bool = False) -> dict[str, np.ndarray]:
         """{key: (N,) array} of the step keys (or the summary keys): views of the rows of the
         step's info arrays, in STEP_KEYS (SUMMARY_KEYS) order."""
-        sf, si, sb = _SUMMARY_ROWS
+        sf, si, sb = SUMMARY_ROWS
         if summary:
             out = dict(zip(SUMMARY_FLOAT_KEYS, res.info[sf:], strict=True))
             out.update(zip(SUMMARY_INT_KEYS, res.counts[si:], strict=True))

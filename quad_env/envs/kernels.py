@@ -34,10 +34,9 @@ from .layout import (E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRA
                      RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND,
                      RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_SPAN_STEPS, RC_TAU,
                      RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD, R_COS, R_PHASE, R_POS,
-                     R_SIN, R_VEL, R_YAW, STEP_BOOL_KEYS, STEP_FLOAT_KEYS, STEP_INT_KEYS, V_ACC,
-                     V_AIRBORNE, V_ENERGY, V_ERR_AVG, V_GUST, V_K, V_LANDED, V_MAX_ERR,
-                     V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS, V_TOUCHDOWN, V_WIND, X_EFFORT,
-                     X_NOISE_ROW)
+                     R_SIN, R_VEL, R_YAW, SUMMARY_ROWS, V_ACC, V_AIRBORNE, V_ENERGY, V_ERR_AVG,
+                     V_GUST, V_K, V_LANDED, V_MAX_ERR, V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS,
+                     V_TOUCHDOWN, V_WIND, X_EFFORT)
 
 # Reward weights (per step): every term is bounded so that a step of flight is always worth
 # more than zero and crashing early never pays (docs in the env docstring).
@@ -68,8 +67,7 @@ I_R0 = I_["reward_position"]  # the 7 reward components follow in REWARD_KEYS or
 I_PHASE, I_STEPS = I_["phase"], I_["episode_steps"]  # counts
 I_TD, I_CRASHED, I_LANDED, I_SUCCESS, I_HAS_TD = (I_[k] for k in (  # flags
     "touchdown", "crashed", "landed", "is_success", "has_touchdown"))
-# the first summary row of the floats, counts and flags (after the step keys)
-S_FLOAT0, S_INT0, S_BOOL0 = len(STEP_FLOAT_KEYS), len(STEP_INT_KEYS), len(STEP_BOOL_KEYS)
+S_FLOAT0, S_INT0, S_BOOL0 = SUMMARY_ROWS
 
 # Fast-math without its no-NaN/no-inf assumptions (NaN marks "no touchdown" and non-finite
 # states must stay detectable) for the env's own per-vehicle code, which runs the same scalar
@@ -204,7 +202,6 @@ def _act_one(i, j, W, a, state, params, vb, noise, noise_idx, delay, ec):
     since its reset; the dynamics then advance the whole block at once). Its noise is the next
     row of its noise block (which must have one left)."""
     q = noise_idx[i]
-    W[X_NOISE_ROW * LANES + j] = q
     if ec[E_NOISE] > 0:
         noise_idx[i] = q + 1
     # ---- action map; out-of-range values act as the bound
@@ -237,8 +234,8 @@ def _act_one(i, j, W, a, state, params, vb, noise, noise_idx, delay, ec):
 
 
 @inline
-def _evaluate_one(i, j, W, state, vb, noise, ref, ends, tc, ec, obs_lo, obs, reward, term,
-                  trunc, info, counts, flags):
+def _evaluate_one(i, j, W, state, vb, noise, noise_idx, ref, ends, tc, ec, obs_lo, obs, reward,
+                  term, trunc, info, counts, flags):
     """The second half of vehicle i's control step, once the dynamics advanced lane j of W:
     its state back, then reference, termination, reward, task checks, metrics and observation
     (see the module docstring)."""
@@ -247,7 +244,7 @@ def _evaluate_one(i, j, W, state, vb, noise, ref, ends, tc, ec, obs_lo, obs, rew
     s, w = dyn.load_state(x)
     touch = W[L_TOUCH * LANES + j]
     eff = W[X_EFFORT * LANES + j]
-    q = int(W[X_NOISE_ROW * LANES + j])
+    q = noise_idx[i] - 1 if ec[E_NOISE] > 0 else noise_idx[i]  # the row `_act_one` took
     dt = ec[E_DT]
     vb[i, V_K] += 1.0
     vb[i, V_STEPS] += 1.0
@@ -398,8 +395,8 @@ def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, st
             _act_one(i, i - b0, W, a, state, params, vb, noise, noise_idx, delay, ec)
         dyn.advance_lanes(W, b1 - b0, dt, substeps, integ, drag, True)  # ground plane on
         for i in range(b0, b1):
-            _evaluate_one(i, i - b0, W, state, vb, noise, ref, ends, tc, ec, obs_lo, obs,
-                          reward, term, trunc, info, counts, flags)
+            _evaluate_one(i, i - b0, W, state, vb, noise, noise_idx, ref, ends, tc, ec, obs_lo,
+                          obs, reward, term, trunc, info, counts, flags)
     if autoreset:
         for i in range(lo, hi):
             pending[i] = term[i] or trunc[i]

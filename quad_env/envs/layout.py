@@ -21,9 +21,9 @@ VB_DIM = V_ACC + A_DIM
 
 # ---- lane buffers (N / LANES, ENV_LANE_ROWS * LANES) float64: the dynamics' rows
 # (quad_env.dynamics.layout), then the env's own per step: the effort term's mean squared
-# action deviation and the vehicle's row of its noise block
-X_EFFORT, X_NOISE_ROW = LANE_ROWS, LANE_ROWS + 1
-ENV_LANE_ROWS = LANE_ROWS + 2
+# action deviation
+X_EFFORT = LANE_ROWS
+ENV_LANE_ROWS = LANE_ROWS + 1
 
 # ---- reference tables: (1 + previews, K, REF_DIM), row k = the reference at t = k dt (+ h)
 R_POS, R_VEL, R_YAW, R_PHASE, R_COS, R_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
@@ -49,6 +49,8 @@ INT_KEYS = STEP_INT_KEYS + SUMMARY_INT_KEYS
 BOOL_KEYS = STEP_BOOL_KEYS + SUMMARY_BOOL_KEYS
 INFO_DIM, COUNT_DIM, FLAG_DIM = len(FLOAT_KEYS), len(INT_KEYS), len(BOOL_KEYS)
 I_ = {k: j for keys in (FLOAT_KEYS, INT_KEYS, BOOL_KEYS) for j, k in enumerate(keys)}  # rows
+# the first summary row of the floats, counts and flags (after the step keys)
+SUMMARY_ROWS = (len(STEP_FLOAT_KEYS), len(STEP_INT_KEYS), len(STEP_BOOL_KEYS))
 
 # ---- env constants vector `ec` (float64): time step, dynamics, action map, perturbations
 (E_DT, E_SUBSTEPS, E_INTEG, E_DRAG, E_W_HOVER, E_W_MAX, E_NORMALIZED, E_N_PREV, E_PHASE_OBS,
