@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import literal_unroll, njit, prange
+from numba import njit, prange
 
 from ..dynamics import kernels as dyn
 from ..dynamics.layout import (L_TOUCH, LANES, P_INV_I, P_INV_MASS, P_IXX, P_KM, P_KT, P_MASS,
@@ -100,6 +100,19 @@ def _clip(v, lo):
 
 
 @inline
+def _put3(obs, i, j, obs_lo, a, b, c):
+    """obs[i, j:j + 3] = a, b, c, clipped into the Box.
+
+    One store per value at a constant offset once inlined. (A loop over a tuple of the values,
+    by index or by `literal_unroll`, compiled to a jump table per value: in a perf profile the
+    observation's 30 indirect jumps took a quarter of the compiled step.)
+    """
+    obs[i, j] = _clip(a, obs_lo[j])
+    obs[i, j + 1] = _clip(b, obs_lo[j + 1])
+    obs[i, j + 2] = _clip(c, obs_lo[j + 2])
+
+
+@inline
 def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, q, vb, ref,
                  ends, ec, obs_lo, obs, update_average):
     """Write vehicle i's observation (layout: env docstring) into obs[i], clipped into the Box
@@ -121,24 +134,26 @@ def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, 
         vb[i, V_ERR_AVG + 1] = d * vb[i, V_ERR_AVG + 1] + (1.0 - d) * ey
         vb[i, V_ERR_AVG + 2] = d * vb[i, V_ERR_AVG + 2] + (1.0 - d) * ez
     w_max = ec[E_W_MAX]
-    vals = (ex, ey, ez, vx, vy, vz, e_vel[0] + vn0, e_vel[1] + vn1, e_vel[2] + vn2,
-            rot[0], rot[1], rot[2], rot[3], rot[4], rot[5], rot[6], rot[7], rot[8],
-            s[10] + rn0, s[11] + rn1, s[12] + rn2,
-            w[0] / w_max * 2.0 - 1.0, w[1] / w_max * 2.0 - 1.0, w[2] / w_max * 2.0 - 1.0,
-            w[3] / w_max * 2.0 - 1.0, yaw_err[1], yaw_err[0],  # sin, cos of the yaw error
-            vb[i, V_ERR_AVG], vb[i, V_ERR_AVG + 1], vb[i, V_ERR_AVG + 2])
-    j = 0
-    for v in literal_unroll(vals):  # (measured: 2 % faster than indexing the tuple in a loop)
-        obs[i, j] = _clip(v, obs_lo[j])
-        j += 1
+    _put3(obs, i, 0, obs_lo, ex, ey, ez)
+    _put3(obs, i, 3, obs_lo, vx, vy, vz)
+    _put3(obs, i, 6, obs_lo, e_vel[0] + vn0, e_vel[1] + vn1, e_vel[2] + vn2)
+    _put3(obs, i, 9, obs_lo, rot[0], rot[1], rot[2])
+    _put3(obs, i, 12, obs_lo, rot[3], rot[4], rot[5])
+    _put3(obs, i, 15, obs_lo, rot[6], rot[7], rot[8])
+    _put3(obs, i, 18, obs_lo, s[10] + rn0, s[11] + rn1, s[12] + rn2)
+    _put3(obs, i, 21, obs_lo, w[0] / w_max * 2.0 - 1.0, w[1] / w_max * 2.0 - 1.0,
+          w[2] / w_max * 2.0 - 1.0)
+    _put3(obs, i, 24, obs_lo, w[3] / w_max * 2.0 - 1.0, yaw_err[1], yaw_err[0])  # sin, cos
+    _put3(obs, i, 27, obs_lo, vb[i, V_ERR_AVG], vb[i, V_ERR_AVG + 1], vb[i, V_ERR_AVG + 2])
+    j = 30
     for h in range(1, int(ec[E_N_PREV]) + 1):
         f = ref[h, k]
         ce, se = _yaw_diff(heading[0], heading[1], f)  # of yaw - future yaw
-        ahead = (f[R_POS] - px, f[R_POS + 1] - py, f[R_POS + 2] - pz,
-                 f[R_VEL] - vx, f[R_VEL + 1] - vy, f[R_VEL + 2] - vz, -se, ce)
-        for m in range(len(ahead)):
-            obs[i, j + m] = _clip(ahead[m], obs_lo[j + m])
-        j += len(ahead)
+        _put3(obs, i, j, obs_lo, f[R_POS] - px, f[R_POS + 1] - py, f[R_POS + 2] - pz)
+        _put3(obs, i, j + 3, obs_lo, f[R_VEL] - vx, f[R_VEL + 1] - vy, f[R_VEL + 2] - vz)
+        obs[i, j + 6] = _clip(-se, obs_lo[j + 6])
+        obs[i, j + 7] = _clip(ce, obs_lo[j + 7])
+        j += 8
     if ec[E_PHASE_OBS] > 0:
         n_ph = int(ec[E_N_PHASES])
         for m in range(n_ph):
@@ -146,9 +161,9 @@ def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, 
         j += n_ph
         e = ends[min(phase + 1, n_ph)]
         ce, se = _yaw_diff(heading[0], heading[1], e)
-        target = (e[R_POS] - px, e[R_POS + 1] - py, e[R_POS + 2] - pz, -se, ce)
-        for m in range(len(target)):
-            obs[i, j + m] = _clip(target[m], obs_lo[j + m])
+        _put3(obs, i, j, obs_lo, e[R_POS] - px, e[R_POS + 1] - py, e[R_POS + 2] - pz)
+        obs[i, j + 3] = _clip(-se, obs_lo[j + 3])
+        obs[i, j + 4] = _clip(ce, obs_lo[j + 4])
 
 
 @inline
