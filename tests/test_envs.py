@@ -11,7 +11,9 @@ from gymnasium.utils.env_checker import check_env
 import quad_env
 from quad_env.envs import QuadEnv, QuadVectorEnv, SB3VecEnv
 from quad_env.envs.core import R_MAX
-from quad_env.envs.layout import BOOL_KEYS, INT_KEYS, STEP_KEYS, SUMMARY_KEYS
+from quad_env.dynamics.layout import L_CMD, LANES
+from quad_env.envs import QuadCore
+from quad_env.envs.layout import BOOL_KEYS, ENV_LANE_ROWS, INT_KEYS, STEP_KEYS, SUMMARY_KEYS
 
 IDS = list(quad_env.ENVS)
 
@@ -163,6 +165,25 @@ def _assert_equals_single_envs(venv, env_id, steps, seed, **kwargs):
         np.testing.assert_array_equal(arr, then)
     assert all(dtypes[key] == np.dtype(bool) for key in BOOL_KEYS)
     assert all(dtypes[key] == np.dtype(np.int64) for key in INT_KEYS)
+
+
+@pytest.mark.parametrize("action_type", ["normalized", "rotor_speed"])
+def test_compiled_action_map_equals_action_to_rotor_speed(action_type):
+    """The commands the compiled step hands the motors are the documented map's (clipped too)."""
+    n = 70  # a full lane block and part of another
+    core = QuadCore("hover", n, action_type=action_type)
+    core.restart(np.ones(n, dtype=bool))
+    lo, hi = core.action_bounds()
+    rng = np.random.default_rng(0)
+    a = rng.uniform(lo - 0.5 * (hi - lo), hi + 0.5 * (hi - lo), (n, 4)).astype(np.float32)
+    a[0], a[1], a[2] = lo, hi + 1.0, 0.5 * (lo + hi)  # lower bound, past the upper one, middle
+    core.step(a)
+    lanes = core._lanes.reshape(len(core._lanes), ENV_LANE_ROWS, LANES)
+    cmd = lanes[:, L_CMD:L_CMD + 4].transpose(0, 2, 1).reshape(-1, 4)[:n]
+    want = core.action_to_rotor_speed(a)
+    np.testing.assert_allclose(cmd, want, rtol=1e-15, atol=1e-12)
+    assert np.all((cmd >= 0.0) & (cmd <= core.w_max))
+    assert np.all(cmd[0] == 0.0) and np.allclose(cmd[1], core.w_max, rtol=1e-15)
 
 
 def test_action_map_hover_bounds_and_clipping():

@@ -154,6 +154,7 @@ class QuadCore:
         # array: one argument of the compiled step)
         self._cursors = np.array([np.full(n, NOISE_BLOCK), np.full(n, RESET_BLOCK)])
         self._everyone = np.ones(n, dtype=bool)
+        self._action = np.zeros((n, 4))  # the checked action (`check_action`)
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
         self._parallel = n >= dynamics.PARALLEL_MIN_VEHICLES
@@ -277,12 +278,11 @@ class QuadCore:
         command in rad/s. Out-of-range values act as the bound.
         """
         lo, hi = self.action_bounds()
-        a = np.clip(action, lo, hi)
+        # in float64 first, as the compiled step (clipping float32 at omega_max rounds it)
+        a = np.clip(np.asarray(action, dtype=np.float64), lo, hi)
         if self.action_type == "rotor_speed":
-            return a.astype(np.float64)
-        a = a.astype(np.float64)
-        return np.where(a < 0.0, self.w_hover * (1.0 + a),
-                        self.w_hover + a * (self.w_max - self.w_hover))
+            return a
+        return self.w_hover + a * np.where(a < 0.0, self.w_hover, self.w_max - self.w_hover)
 
     def rotor_speed_to_action(self, w: np.ndarray) -> np.ndarray:
         """Inverse of the action map (for analytic agents)."""
@@ -294,6 +294,8 @@ class QuadCore:
         return a.astype(np.float32)
 
     def check_action(self, action) -> np.ndarray:
+        """The action as the compiled step reads it: (N, 4) float64, in a buffer of the core's
+        (valid until the next call); ValueError for a wrong shape or type, NaN or inf."""
         a = np.asarray(action)
         want = (self.n, 4)
         if a.shape != want and not (self.n == 1 and a.shape == (4,)):
@@ -301,10 +303,11 @@ class QuadCore:
                              f"got {a.shape}")
         if a.dtype.kind not in "fiu":
             raise ValueError(f"action must be real numbers (float or int), got dtype {a.dtype}")
-        a = np.ascontiguousarray(a.reshape(want), dtype=np.float64)
-        if not kernels.all_finite(a):
+        if a.dtype != np.float32:  # one compiled check for float32 (policies), one for float64
+            a = a.astype(np.float64, copy=False)
+        if not kernels.copy_finite(np.ascontiguousarray(a.reshape(want)), self._action):
             raise ValueError(f"action must be finite, got {a.tolist()}")
-        return a
+        return self._action
 
     # ---- reset -------------------------------------------------------------------------------
     def set_rngs(self, rngs: list[np.random.Generator]) -> None:

@@ -23,14 +23,16 @@ from numba import njit, prange
 
 from ..dynamics import kernels as dyn
 from ..dynamics.layout import (L_TOUCH, LANES, P_INV_I, P_INV_MASS, P_IXX, P_KM, P_KT, P_MASS,
-                               P_TAU, P_WMAX)
+                               P_TAU, P_WMAX, STATE_DIM)
 from ..energy import power_per_rotor
 from ..rotations import euler_zyx_to_quat_scalar, rotmat_rows
+from ..scalar_math import atan2
 from ..tasks import checks as C
-from .layout import (E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRAG, E_DT,
+from .layout import (COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRAG, E_DT,
                      E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
                      E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
-                     E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, I_, RC_AIRBORNE_H, RC_ATT_SPREAD,
+                     E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, FLAG_DIM, I_, INFO_DIM,
+                     RC_AIRBORNE_H, RC_ATT_SPREAD,
                      RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND,
                      RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_SPAN_STEPS, RC_TAU,
                      RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD, R_COS, R_PHASE, R_POS,
@@ -179,8 +181,8 @@ def _pow_int(x, n):
 def _kinematics(s, ref, k):
     """Rotation rows, heading (cos, sin of the yaw), position and velocity errors and the yaw
     error (cos, sin, angle) against the reference row k, and its phase. No trigonometry but
-    one atan2: sines and cosines of yaw differences come from the heading vector and the
-    tabulated cos/sin of the reference yaw."""
+    one atan2 (`quad_env.scalar_math`, inlined): sines and cosines of yaw differences come
+    from the heading vector and the tabulated cos/sin of the reference yaw."""
     rot = rotmat_rows(s[6], s[7], s[8], s[9])
     hx, hy = rot[0], rot[3]  # body x projected on the ground, yaw = atan2(hy, hx)
     h = math.sqrt(hx * hx + hy * hy)
@@ -189,7 +191,7 @@ def _kinematics(s, ref, k):
     e_pos = (s[0] - r[R_POS], s[1] - r[R_POS + 1], s[2] - r[R_POS + 2])
     e_vel = (s[3] - r[R_VEL], s[4] - r[R_VEL + 1], s[5] - r[R_VEL + 2])
     ce, se = _yaw_diff(cy, sy, r)
-    return rot, (cy, sy), e_pos, e_vel, (ce, se, math.atan2(se, ce)), int(r[R_PHASE])
+    return rot, (cy, sy), e_pos, e_vel, (ce, se, atan2(se, ce)), int(r[R_PHASE])
 
 
 @inline
@@ -205,7 +207,9 @@ def _command(x, ec):
     w_h, w_max = ec[E_W_HOVER], ec[E_W_MAX]
     if ec[E_NORMALIZED] > 0:
         x = min(max(x, -1.0), 1.0)
-        return (w_h * (1.0 + x) if x < 0.0 else w_h + x * (w_max - w_h)), x
+        # one line through hover speed, its slope chosen by the sign: a select, not a branch
+        # (a policy's actions change sign at random around hover; branches mispredict)
+        return w_h + x * (w_h if x < 0.0 else w_max - w_h), x
     c = min(max(x, 0.0), w_max)
     return c, c / w_max * 2.0 - 1.0
 
@@ -352,11 +356,11 @@ def _evaluate_one(i, j, W, state, vb, noise, noise_idx, ref, ends, tc, ec, obs_l
     if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:
         _summary(i, vb, tc, ec, crashed, info, counts, flags)
     else:  # zero (here, in parallel: zeroing the rows in numpy cost 50 us per step at N = 4096)
-        for r in range(S_FLOAT0, info.shape[0]):
+        for r in range(S_FLOAT0, INFO_DIM):  # (constant bounds: unrolled)
             info[r, i] = 0.0
-        for r in range(S_INT0, counts.shape[0]):
+        for r in range(S_INT0, COUNT_DIM):
             counts[r, i] = 0
-        for r in range(S_BOOL0, flags.shape[0]):
+        for r in range(S_BOOL0, FLAG_DIM):
             flags[r, i] = False
     _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, q, vb, ref, ends,
                  ec, obs_lo, obs, True)
@@ -416,7 +420,7 @@ def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, st
         for i in range(lo, hi):
             pending[i] = term[i] or trunc[i]
             if not pending[i]:  # still flying: a zero row (a finished one's is its last state)
-                for j in range(final_state.shape[1]):
+                for j in range(STATE_DIM):
                     final_state[i, j] = 0.0
         restart(lo, hi, pending, autoreset, state, packed, packed_all, vb, noise, draws, cursors,
                 delay, lanes, ref, ends, ec, rc, obs_lo, obs, final_obs, final_state)
@@ -475,12 +479,16 @@ def restart(lo, hi, mask, copy_final, state, packed, packed_all, vb, noise, draw
 
 
 @jit
-def all_finite(a):
-    """True if no element of `a` is NaN or infinite (measured: 0.6 us for one action against
-    3.5 us for np.isfinite(a).all(); 12 us against 8 at N = 4096)."""
-    for v in a.flat:
-        if not math.isfinite(v):
-            return False
+def copy_finite(src, dst):
+    """dst[...] = src (float64) if no element of `src` is NaN or infinite; returns whether none
+    is (then dst is partly written). One pass: at N = 4096, converting the float32 actions with
+    numpy and checking them here took 28 to 31 us per step (/tmp script, in the env step)."""
+    for i in range(src.shape[0]):
+        for j in range(src.shape[1]):
+            v = np.float64(src[i, j])
+            if not math.isfinite(v):
+                return False
+            dst[i, j] = v
     return True
 
 
