@@ -215,6 +215,21 @@ def test_bad_actions_raise_with_the_value(bad):
         env.step(bad.astype(np.float32))
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_vector_action_raises_naming_where_and_what_and_changes_nothing(dtype, bad):
+    venv, ref = (gym.make_vec("quad_env/Hover-v0", num_envs=70) for _ in range(2))
+    venv.reset(seed=0), ref.reset(seed=0)
+    a = np.zeros((70, 4), dtype)
+    a[66, 2] = bad  # in the second block of lanes
+    with pytest.raises(ValueError, match=rf"action\[66, 2\] = {bad}"):
+        venv.step(a)
+    a[66, 2] = 0.0
+    ints = np.zeros((70, 4), np.int64)  # integer actions are converted, not refused
+    for x in (a, ints):
+        np.testing.assert_array_equal(venv.step(x)[0], ref.step(x)[0])
+
+
 @pytest.mark.parametrize("dtype", [bool, complex, object])
 def test_non_real_actions_raise_with_the_dtype(dtype):
     env = make("quad_env/Hover-v0").unwrapped

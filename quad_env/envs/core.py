@@ -305,8 +305,11 @@ class QuadCore:
             raise ValueError(f"action must be real numbers (float or int), got dtype {a.dtype}")
         if a.dtype != np.float32:  # one compiled check for float32 (policies), one for float64
             a = a.astype(np.float64, copy=False)
-        if not kernels.copy_finite(np.ascontiguousarray(a.reshape(want)), self._action):
-            raise ValueError(f"action must be finite, got {a.tolist()}")
+        if not kernels.copy_finite(np.ascontiguousarray(a).reshape(-1), self._action.reshape(-1)):
+            a = a.reshape(want)
+            i, r = np.argwhere(~np.isfinite(a))[0]
+            raise ValueError(f"action must be finite, got action[{i}, {r}] = {a[i, r]}"
+                             + (f" in {a[0].tolist()}" if self.n == 1 else ""))
         return self._action
 
     # ---- reset -------------------------------------------------------------------------------

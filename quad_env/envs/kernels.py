@@ -480,16 +480,19 @@ def restart(lo, hi, mask, copy_final, state, packed, packed_all, vb, noise, draw
 
 @jit
 def copy_finite(src, dst):
-    """dst[...] = src (float64) if no element of `src` is NaN or infinite; returns whether none
-    is (then dst is partly written). One pass: at N = 4096, converting the float32 actions with
-    numpy and checking them here took 28 to 31 us per step (/tmp script, in the env step)."""
+    """dst[:] = src (1-D, into float64); returns whether no element is NaN or infinite.
+
+    One pass without a branch per value, so that it vectorizes: v * 0 is 0 for finite v and NaN
+    for inf and NaN (the env's fast-math flags assume neither away). At N = 4096: 3 us for the
+    float32 actions; numpy's conversion and a check here with an early exit took 23 us per
+    step in the env step.
+    """
+    acc = 0.0
     for i in range(src.shape[0]):
-        for j in range(src.shape[1]):
-            v = np.float64(src[i, j])
-            if not math.isfinite(v):
-                return False
-            dst[i, j] = v
-    return True
+        v = np.float64(src[i])
+        dst[i] = v
+        acc += v * 0.0
+    return acc == 0.0
 
 
 @inline
