@@ -5,7 +5,8 @@ Usage: python benchmarks/bench_envs.py [--env quad_env/Hover-v0] [--steps 20000]
        [--profile nominal] [--sizes 1 64 1024 4096]
 Prints a Markdown table of what this machine measured. Actions (Hover, from its start):
 - jitter: the hover command plus fresh uniform noise of +/-0.05 every step (cycled from 64
-  pre-drawn arrays): diverse states like a flying policy's; resets mostly at the 500-step limit;
+  pre-drawn arrays): diverse states, like an untrained policy's; the vehicles wander off and
+  crash after about 70 steps (median), so about 1.2 % of them reset every step;
 - offset: hover plus a constant +/-0.05 per vehicle and rotor: vehicles drift off and crash,
   about 3 % of them end their episode and reset every step (a worst case for resets);
 - hover: the hover command exactly (nothing varies: libm's exp and atan2 take their fast paths

@@ -1,6 +1,8 @@
 """Gymnasium and SB3 contracts of the three environments, and their physics."""
 
 import pickle
+import subprocess
+import sys
 import warnings
 
 import gymnasium as gym
@@ -463,3 +465,13 @@ def test_one_rk4_step_per_control_step_is_converged():
         trajectories.append(np.array(pos))
     diff = np.abs(trajectories[0] - trajectories[1]).max()
     assert 0 < diff < 1e-6
+
+
+def test_making_envs_imports_neither_sb3_nor_torch():
+    """Only the SB3 adapter needs them (2 s of imports here); it is imported when asked for."""
+    code = ("import sys, gymnasium as gym, quad_env\n"
+            "gym.make('quad_env/Hover-v0'); gym.make_vec('quad_env/Circle-v0', num_envs=2)\n"
+            "assert not {'torch', 'stable_baselines3'} & set(sys.modules), 'imported'\n"
+            "from quad_env.envs import SB3VecEnv\n"
+            "assert SB3VecEnv.__module__ == 'quad_env.envs.sb3' and 'torch' in sys.modules\n")
+    subprocess.run([sys.executable, "-c", code], check=True)
