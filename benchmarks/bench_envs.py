@@ -9,8 +9,9 @@ Prints a Markdown table of what this machine measured. Actions (Hover, from its 
   crash after about 70 steps (median), so about 1.2 % of them reset every step;
 - offset: hover plus a constant +/-0.05 per vehicle and rotor: vehicles drift off and crash,
   about 3 % of them end their episode and reset every step (a worst case for resets);
-- hover: the hover command exactly (nothing varies: libm's exp and atan2 take their fast paths
-  on the exact zeros, so this is an upper bound).
+- hover: the hover command exactly (nothing varies: every branch goes the same way each step,
+  libm's exp takes its fast path on the exact zeros, and episodes end only at the 500-step
+  limit, so this is an upper bound).
 Each vector row is the median of 3 runs of a whole number of 256-step blocks (at least one:
 the noisy profiles draw each vehicle's noise 256 steps at a time, so every run pays the same
 share of that; this machine's timings vary by +/- 20 % from run to run); the column

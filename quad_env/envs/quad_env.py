@@ -109,7 +109,10 @@ ENV_DOC = """
       feedback baseline in `perturbed`, 150 episodes: 55 % -> 74 %; the Maneuver policies
       were retrained). The dynamics moved to SIMD lanes with strict IEEE arithmetic
       (2026-12-17): trajectories changed in the last bits only (the main job's table moved by
-      one printed digit, an energy of 0.614 -> 0.615 Wh).
+      one printed digit, an energy of 0.614 -> 0.615 Wh). The yaw error's atan2 became the
+      package's own (within one unit in the last place of libm's) and the action map one line
+      through hover speed per sign, w_h + a s with s = w_h or omega_max - w_h (2026-12-18):
+      last bits again; the main job's table did not move.
 """
 
 
