@@ -22,7 +22,7 @@ from .layout import (BOOL_KEYS, COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATT
                      E_DIM, E_DRAG, E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG,
                      E_KT_NOMINAL, E_MAX_STEPS, E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV,
                      ENV_LANE_ROWS, E_OBS_POS, E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS,
-                     E_W_HOVER, E_W_MAX,
+                     E_W_HOVER, E_W_MAX, OBS_BASE_DIM,
                      FLAG_DIM, FLOAT_KEYS, INFO_DIM, INFO_KEYS, INT_KEYS, RC_AIRBORNE_H,
                      RC_ATT_SPREAD, RC_DIM, RC_HALF_SUBSTEP, RC_INERTIA, RC_KM,
                      RC_KT, RC_MASS, RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD,
@@ -261,6 +261,7 @@ class QuadCore:
         """Lower bounds of the observation (the upper bounds are their negatives)."""
         parts = [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, VEL_MAX), np.ones(9),
                  np.full(3, RATE_MAX), np.ones(4), np.ones(2), np.full(3, POS_ERR_MAX)]
+        assert sum(map(len, parts)) == OBS_BASE_DIM  # what the compiled step writes first
         for _ in self.task.preview_s:
             parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.ones(2)]
         if self.task.phase_obs:

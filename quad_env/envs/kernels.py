@@ -32,7 +32,7 @@ from .layout import (COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_D
                      E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
                      E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
                      E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, FLAG_DIM, I_, INFO_DIM,
-                     RC_AIRBORNE_H, RC_ATT_SPREAD,
+                     OBS_BASE_DIM, RC_AIRBORNE_H, RC_ATT_SPREAD,
                      RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND,
                      RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_SPAN_STEPS, RC_TAU,
                      RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD, R_COS, R_PHASE, R_POS,
@@ -147,7 +147,7 @@ def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, 
           w[2] / w_max * 2.0 - 1.0)
     _put3(obs, i, 24, obs_lo, w[3] / w_max * 2.0 - 1.0, yaw_err[1], yaw_err[0])  # sin, cos
     _put3(obs, i, 27, obs_lo, vb[i, V_ERR_AVG], vb[i, V_ERR_AVG + 1], vb[i, V_ERR_AVG + 2])
-    j = 30
+    j = OBS_BASE_DIM
     for h in range(1, int(ec[E_N_PREV]) + 1):
         f = ref[h, k]
         ce, se = _yaw_diff(heading[0], heading[1], f)  # of yaw - future yaw

@@ -25,6 +25,10 @@ VB_DIM = V_ACC + A_DIM
 X_EFFORT = LANE_ROWS
 ENV_LANE_ROWS = LANE_ROWS + 1
 
+# ---- observation: the first OBS_BASE_DIM values are every task's (the env docstring's table),
+# then the task's own (Circle's previews, the Maneuver's phase and next target)
+OBS_BASE_DIM = 30
+
 # ---- reference tables: (1 + previews, K, REF_DIM), row k = the reference at t = k dt (+ h)
 R_POS, R_VEL, R_YAW, R_PHASE, R_COS, R_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
 REF_DIM = 10
