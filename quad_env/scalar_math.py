@@ -1,9 +1,9 @@
 """Scalar math for the compiled env step, where libm's version cost more than the rest around it.
 
 `atan2`: the env step takes one per vehicle (the yaw error); glibc's took 9 % of the compiled step
-in a perf profile (N = 4096, one core), a call that nothing else can overlap. This one is
-branch-free arithmetic that inlines into the step. Accuracy: within 4.5e-16 rad of math.atan2
-(tests/test_scalar_math.py), i.e. two units in the last place of pi.
+in a perf profile (N = 4096, one core). This one is branch-free arithmetic that inlines into
+the step. Accuracy: within 4.5e-16 rad of math.atan2 (tests/test_scalar_math.py), i.e. one
+unit in the last place of pi.
 """
 
 from __future__ import annotations

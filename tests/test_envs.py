@@ -11,10 +11,9 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import quad_env
-from quad_env.envs import QuadEnv, QuadVectorEnv, SB3VecEnv
-from quad_env.envs.core import R_MAX
 from quad_env.dynamics.layout import L_CMD, LANES
-from quad_env.envs import QuadCore
+from quad_env.envs import QuadCore, QuadEnv, QuadVectorEnv, SB3VecEnv
+from quad_env.envs.core import R_MAX
 from quad_env.envs.layout import BOOL_KEYS, ENV_LANE_ROWS, INT_KEYS, STEP_KEYS, SUMMARY_KEYS
 
 IDS = list(quad_env.ENVS)
