@@ -3,7 +3,11 @@
 Importing the package registers quad_env/Hover-v0, quad_env/Circle-v0 and quad_env/Maneuver-v0.
 """
 
-from .registration import ENVS, register_all
+from .compilation import configure_cache
+
+configure_cache()  # before any compiled kernel is defined
+
+from .registration import ENVS, register_all  # noqa: E402
 
 register_all()
 

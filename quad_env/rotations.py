@@ -13,7 +13,7 @@ import numpy as np
 from numba import njit
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True, _nrt=False)
 def rotmat_rows(qw, qx, qy, qz):
     """R(q) (body to world) as 9 values, row-major; q need not be unit (it is normalised).
 
@@ -70,7 +70,7 @@ def rotmat_to_quat(rotmat: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True, _nrt=False)
 def euler_zyx_to_quat_scalar(roll, pitch, yaw):
     """ZYX Euler angles [rad] -> quaternion (w, x, y, z) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
     cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)

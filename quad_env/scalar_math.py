@@ -22,7 +22,7 @@ ATAN_P = (-0.3333333333333325, 0.19999999999901275, -0.14285714266539506, 0.1111
           -0.04485655846626989, 0.022780530526983894)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", forceinline=True, _nrt=False)
 def atan2(y, x):
     """The angle of (x, y) in [-pi, pi], as math.atan2, for finite y, x (0 at the origin).
 

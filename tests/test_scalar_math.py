@@ -5,11 +5,10 @@ import math
 import numpy as np
 from numba import njit
 
-from quad_env.envs.kernels import FASTMATH
 from quad_env.scalar_math import atan2
 
 
-@njit(fastmath=FASTMATH)  # as inlined into the env step, with its fast-math flags
+@njit  # compiled as the env step calls it
 def _atan2_all(y, x, out):
     for i in range(y.shape[0]):
         out[i] = atan2(y[i], x[i])

@@ -7,14 +7,29 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import compilation, threads
 from ..vehicles import VehicleParams
 from . import kernels
 from .layout import (INTEGRATORS, P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_INV_I, P_INV_MASS,
                      P_IXX, P_KM, P_KT, P_MASS, P_TAU, P_WMAX, PARAM_DIM, STATE_DIM)
 
-#: Above this many vehicles the kernels run on all cores (numba prange); below, threading
-#: overhead costs more than it saves (measured: benchmarks/bench_dynamics.py).
+#: From this many vehicles on the kernels run on several threads (`quad_env.threads`); below,
+#: threading overhead costs more than it saves (measured: benchmarks/bench_dynamics.py).
 PARALLEL_MIN_VEHICLES = 256
+
+
+def _run(num_threads: int, p, s0, cmds, fe, te, dt, substeps, integ, drag, ground, out, touch,
+         bad) -> None:
+    """The compiled integration of every vehicle, in blocks of chunks over `num_threads`."""
+    n = s0.shape[0]
+    compilation.announce("the dynamics", kernels.run_chunks)
+    chunks = -(-n // kernels.CHUNK)
+    args = (p, s0, cmds, fe, te, dt, substeps, integ, drag, ground, out, touch, bad)
+    if num_threads <= 1 or n < PARALLEL_MIN_VEHICLES:
+        kernels.run_chunks(0, chunks, *args)
+        return
+    run = kernels.run_claimed
+    threads.run_claimed(lambda counter: run(counter, num_threads, *args), chunks, num_threads)
 
 
 def pack_params(params: VehicleParams | Sequence[VehicleParams] | np.ndarray) -> np.ndarray:
@@ -68,7 +83,10 @@ def _check_state(state: np.ndarray) -> np.ndarray:
 
 def _check_cmds(cmds: np.ndarray, n: int, ndim: int) -> np.ndarray:
     """Shape and dtype; finiteness is checked inside the kernels (`_raise_if_bad`)."""
-    c = np.ascontiguousarray(cmds, dtype=np.float64)
+    c = np.asarray(cmds)
+    if c.dtype.kind not in "fiu":
+        raise TypeError(f"rotor commands must be real numbers [rad/s], got dtype {c.dtype}")
+    c = np.ascontiguousarray(c, dtype=np.float64)
     want = "(T, N, 4)" if ndim == 3 else "(N, 4)"
     if c.ndim != ndim or c.shape[-1] != 4 or c.shape[-2] != n:
         raise ValueError(f"rotor commands must have shape {want} with N = {n}, got {c.shape}")
@@ -135,7 +153,8 @@ class Trajectory:
 
 
 def simulate(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", drag=False,
-             ground=False, ext_force_w=None, ext_torque_w=None, out=None) -> Trajectory:
+             ground=False, ext_force_w=None, ext_torque_w=None, out=None,
+             num_threads=None) -> Trajectory:
     """Integrate N vehicles for T control steps of constant rotor commands.
 
     Args:
@@ -153,6 +172,7 @@ def simulate(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", dr
         ext_torque_w: external torque, world frame [N m], broadcastable to (T, N, 3).
         out: optional (T + 1, N, 17) float64 C-contiguous array to write the states into (saves
             allocating, and the operating system zeroing, a fresh trajectory on every call).
+        num_threads: threads for large batches (default `quad_env.threads.default_threads()`).
 
     Returns:
         Trajectory with the (T + 1, N, 17) states and (T, N) touchdown speeds.
@@ -176,9 +196,8 @@ def simulate(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", dr
     out[0] = s0
     touch = np.empty((steps, n))
     bad = np.full(1, -1, dtype=np.int64)
-    kernel = kernels.run_parallel if n >= PARALLEL_MIN_VEHICLES else kernels.run_serial
-    kernel(p, s0, cmds, fe, te, float(dt), int(substeps), integ, int(bool(drag)),
-           int(bool(ground)), out, touch, bad)
+    _run(threads.resolve_threads(num_threads), p, s0, cmds, fe, te, float(dt), int(substeps),
+         integ, int(bool(drag)), int(bool(ground)), out, touch, bad)
     _raise_if_bad(bad, cmds)
     return Trajectory(out, touch)
 
@@ -192,38 +211,53 @@ def rollout(params, state0, rotor_cmds, dt, *, substeps=1, integrator="rk4", **o
 class Stepper:
     """Advance a batch of states in place, one control step per call (the env's hot path).
 
-    Validation happens once at construction; `step` checks only the commands' finiteness.
+    Validation of the settings happens once at construction; `step` checks the arrays' shapes,
+    types and layout (cheap) and the commands' finiteness (in the kernel).
     """
 
     def __init__(self, params, n: int, dt: float, *, substeps: int = 1, integrator: str = "rk4",
-                 drag: bool = False, ground: bool = False):
+                 drag: bool = False, ground: bool = False, num_threads: int | None = None):
+        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+            raise ValueError(f"n must be a positive number of vehicles, got {n!r}")
         self.integ = check_integration(dt, substeps, integrator)
-        self.params = _check_params(params, n)
-        self.n, self.dt, self.substeps = n, float(dt), int(substeps)
+        self.n, self.dt, self.substeps = int(n), float(dt), int(substeps)
+        self.params = _check_params(params, self.n)
         self.drag, self.ground = int(bool(drag)), int(bool(ground))
-        self.touchdown = np.full((1, n), np.nan)
+        self.num_threads = threads.resolve_threads(num_threads)
+        self.touchdown = np.full((1, self.n), np.nan)
         self._zero = np.zeros((1, 1, 3))
-        self._no_record = np.empty((0, n, STATE_DIM))
+        self._no_record = np.empty((0, self.n, STATE_DIM))
         self._bad = np.full(1, -1, dtype=np.int64)
-        self._kernel = kernels.run_parallel if n >= PARALLEL_MIN_VEHICLES else kernels.run_serial
 
     def set_params(self, params) -> None:
         """Replace the parameters (one set, or one per vehicle)."""
         self.params = _check_params(params, self.n)
 
+    def _ext(self, ext, name: str) -> np.ndarray:
+        if ext is None:
+            return self._zero
+        return _check_ext(ext, name, None, self.n)[None]
+
     def step(self, state: np.ndarray, rotor_cmds: np.ndarray, ext_force_w=None,
              ext_torque_w=None) -> np.ndarray:
-        """Advance `state` (N, 17, float64, C-contiguous) in place; return touchdown speeds (N,).
+        """Advance `state` (N, 17, float64, C-contiguous, writable) in place; return touchdown
+        speeds (N,) (NaN: none).
 
-        rotor_cmds: (N, 4) [rad/s]. ext_force_w / ext_torque_w: (N, 3) or (1, 3) world frame.
+        rotor_cmds: (N, 4) [rad/s]. ext_force_w / ext_torque_w: (3,), (1, 3) or (N, 3), world.
         """
-        fe = self._zero if ext_force_w is None else ext_force_w[None]
-        te = self._zero if ext_torque_w is None else ext_torque_w[None]
-        cmds = rotor_cmds[None]
+        want = (self.n, STATE_DIM)
+        if (not isinstance(state, np.ndarray) or state.shape != want
+                or state.dtype != np.float64 or not state.flags.c_contiguous
+                or not state.flags.writeable):
+            raise ValueError(f"state must be a writable C-contiguous float64 array of shape "
+                             f"{want} (it is advanced in place), got "
+                             f"{getattr(state, 'shape', type(state).__name__)} "
+                             f"{getattr(state, 'dtype', '')}")
+        cmds = _check_cmds(rotor_cmds, self.n, 2)[None]
+        fe, te = self._ext(ext_force_w, "ext_force_w"), self._ext(ext_torque_w, "ext_torque_w")
         self._bad[0] = -1
-        self._kernel(self.params, state, cmds, fe, te, self.dt, self.substeps,
-                     self.integ, self.drag, self.ground, self._no_record, self.touchdown,
-                     self._bad)
+        _run(self.num_threads, self.params, state, cmds, fe, te, self.dt, self.substeps,
+             self.integ, self.drag, self.ground, self._no_record, self.touchdown, self._bad)
         _raise_if_bad(self._bad, cmds)
         return self.touchdown[0]
 

@@ -1,16 +1,12 @@
 """Compiled (numba) 6-DOF quadrotor dynamics. Pure functions of (params, state, commands).
 
-Why numba: plain numpy RK4 runs ~2,700 single steps/s (Python overhead per step) and ~1e6
-vehicle-steps/s batched; a compiled loop removes both limits (`docs/speed.md`). Vehicles are
-integrated in blocks of up to LANES, held in a lane buffer (structure of arrays, layout in
-`quad_env.dynamics.layout`), so that LLVM computes several vehicles at once in SIMD lanes
-(`advance_lanes`); batches spread the blocks over all cores. The arithmetic is strict IEEE (no
-fast-math), so a vehicle gets the same bits in a SIMD lane as in the scalar loop that takes a
-block's last vehicles or a lone vehicle, by the rules of IEEE arithmetic rather than by what
-the optimizer happens to do: alone or in a batch of 4096, the same trajectory (a test checks
-it). Fast-math measured no faster here (21.3 M vehicle-steps/s at N = 4096 between strict runs
-of 20.5 M and 17.3 M), and the fast-math scalar kernel this replaced differed from these lanes
-in the last bit after two steps.
+Why numba: plain numpy RK4 runs ~2,700 single steps/s (Python overhead per step); a compiled
+loop removes that limit (`docs/speed.md`). Vehicles are integrated in blocks of up to LANES,
+held in a lane buffer (structure of arrays, layout in `quad_env.dynamics.layout`), so that LLVM
+computes several vehicles at once in SIMD lanes (`advance_lanes`); large batches run as ranges
+of blocks on several threads (`quad_env.threads`). The arithmetic is strict IEEE (no
+fast-math): a vehicle gets the same bits in a SIMD lane as in the scalar loop that takes a
+block's last vehicles or a lone vehicle, alone or in a batch of 4096 (a test checks it).
 
 Model (body frame b, world frame w, R = R(q) body to world):
     p' = v
@@ -26,22 +22,28 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..rotations import rotmat_rows
+from ..threads import DONE, atomic_add, claim
 from .layout import (L_CMD, L_DECAY, L_FORCE, L_PARAM, L_STATE, L_TORQUE, L_TOUCH, LANE_ROWS,
                      LANES, P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_INV_I, P_INV_MASS, P_IXX,
                      P_IYY, P_IZZ, P_KM, P_KT, P_TAU, P_WMAX, PARAM_DIM, STATE_DIM)
 
 CACHE = True  # compiled code is cached next to the sources (numba's __pycache__)
 
-jit = njit(cache=CACHE, error_model="numpy")
-jit_parallel = njit(cache=CACHE, error_model="numpy", parallel=True)
-# Per-vehicle helpers are inlined at numba's IR level (no call overhead).
-inline = njit(cache=CACHE, error_model="numpy", inline="always")
-# The integrator over a lane buffer: no reference counting (nothing here allocates, and the
-# caller holds the buffer), so that the loop over the lanes is plain loads, arithmetic and stores.
-jit_lanes = njit(cache=CACHE, error_model="numpy", _nrt=False)
+_FLAGS = dict(cache=CACHE, error_model="numpy")
+jit = njit(**_FLAGS)
+jit_nogil = njit(nogil=True, **_FLAGS)
+# The integrator over a lane buffer and its helpers: no reference counting (nothing here
+# allocates, and the caller holds the buffer), so that the loop over the lanes is plain loads,
+# arithmetic and stores.
+_LANE_FLAGS = dict(_nrt=False, **_FLAGS)
+jit_lanes = njit(**_LANE_FLAGS)
+# Per-vehicle helpers: each compiled once and inlined by LLVM (`forceinline`), so the loop over
+# the lanes is still straight-line code that vectorizes. (numba's own IR-level inlining,
+# `inline="always"`, copies and re-types a helper at every call site: most of the compile time.)
+inline = njit(forceinline=True, **_LANE_FLAGS)
 
 RK4, REPORT, EULER = 0, 1, 2  # integrator codes (layout.INTEGRATORS)
 
@@ -153,7 +155,8 @@ def motor_decay(p, h):
     return math.exp(-0.5 * h / tau) if tau > 0.0 else 0.0
 
 
-@inline
+# typed once (a literal row would compile one version each)
+@njit("UniTuple(float64, 3)(float64[::1], int64, int64)", forceinline=True, **_LANE_FLAGS)
 def _lanes3(W, row, j):
     """Rows row .. row + 2 of lane j of the buffer W, as a tuple.
 
@@ -163,7 +166,7 @@ def _lanes3(W, row, j):
     return W[b], W[b + LANES], W[b + 2 * LANES]
 
 
-@inline
+@njit("UniTuple(float64, 4)(float64[::1], int64, int64)", forceinline=True, **_LANE_FLAGS)
 def _lanes4(W, row, j):
     """Rows row .. row + 3 of lane j, as a tuple (see `_lanes3`)."""
     b = row * LANES + j
@@ -197,29 +200,21 @@ def _lane_store(W, j, s, w):
 
 
 @inline
-def _substep_lane(W, j, h, integ, drag, ground):
-    """One substep h of the vehicle in lane j of the buffer W, in place (see `advance_lanes`)."""
+def _lane_inputs(W, j):
+    """Lane j's parameters, state, command, external force and torque, and the motor lag's
+    decay factors over no time, half a substep and a whole substep."""
     p = _lane_params(W, j)
     s, w = _lane_state(W, j)
-    c = _lanes4(W, L_CMD, j)
-    fe, te = _lanes3(W, L_FORCE, j), _lanes3(W, L_TORQUE, j)
     e_half = W[L_DECAY * LANES + j]
     e_start = 1.0 if p[P_TAU] > 0.0 else 0.0  # an ideal motor is at its command
-    e_full = e_half * e_half
-    z0, vz0 = s[2], s[5]
-    wa = _lag(w, c, e_start)
-    wc = _lag(w, c, e_full)
-    if integ == RK4:
-        wb = _lag(w, c, e_half)
-        k1 = derivative(p, s, wa, fe, te, drag)
-        k2 = derivative(p, _axpy(s, 0.5 * h, k1), wb, fe, te, drag)
-        k3 = derivative(p, _axpy(s, 0.5 * h, k2), wb, fe, te, drag)
-        k4 = derivative(p, _axpy(s, h, k3), wc, fe, te, drag)
-        s = _rk4_sum(s, h, k1, k2, k3, k4)
-    elif integ == REPORT:
-        s = _report_step(s, h, derivative(p, s, wa, fe, te, drag))
-    else:  # forward Euler
-        s = _axpy(s, h, derivative(p, s, wa, fe, te, drag))
+    return (p, s, w, _lanes4(W, L_CMD, j), _lanes3(W, L_FORCE, j), _lanes3(W, L_TORQUE, j),
+            e_start, e_half, e_half * e_half)
+
+
+@inline
+def _lane_finish(W, j, s, w, z0, vz0, ground):
+    """Normalise the quaternion of the new state s, apply the ground plane (z0, vz0: height
+    and vertical speed before the substep), and store s and the rotor speeds w into lane j."""
     qn = math.sqrt(s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9])
     s = (s[0], s[1], s[2], s[3], s[4], s[5], s[6] / qn, s[7] / qn, s[8] / qn, s[9] / qn,
          s[10], s[11], s[12])
@@ -231,7 +226,35 @@ def _substep_lane(W, j, h, integ, drag, ground):
             W[t] = -s[5]
         s = (s[0], s[1], 0.0, 0.0, 0.0, max(s[5], 0.0), s[6], s[7], s[8], s[9],
              0.0, 0.0, 0.0)
-    _lane_store(W, j, s, wc)
+    _lane_store(W, j, s, w)
+
+
+# One substep h of the vehicle in lane j of the buffer W, in place, one function per
+# integrator (see `advance_lanes`).
+@inline
+def _substep_rk4(W, j, h, drag, ground):
+    p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(W, j)
+    wb = _lag(w, c, e_half)
+    k1 = derivative(p, s, _lag(w, c, e_start), fe, te, drag)
+    k2 = derivative(p, _axpy(s, 0.5 * h, k1), wb, fe, te, drag)
+    k3 = derivative(p, _axpy(s, 0.5 * h, k2), wb, fe, te, drag)
+    wc = _lag(w, c, e_full)
+    k4 = derivative(p, _axpy(s, h, k3), wc, fe, te, drag)
+    _lane_finish(W, j, _rk4_sum(s, h, k1, k2, k3, k4), wc, s[2], s[5], ground)
+
+
+@inline
+def _substep_report(W, j, h, drag, ground):
+    p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(W, j)
+    k = derivative(p, s, _lag(w, c, e_start), fe, te, drag)
+    _lane_finish(W, j, _report_step(s, h, k), _lag(w, c, e_full), s[2], s[5], ground)
+
+
+@inline
+def _substep_euler(W, j, h, drag, ground):
+    p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(W, j)
+    k = derivative(p, s, _lag(w, c, e_start), fe, te, drag)
+    _lane_finish(W, j, _axpy(s, h, k), _lag(w, c, e_full), s[2], s[5], ground)
 
 
 @jit_lanes
@@ -247,13 +270,13 @@ def advance_lanes(W, m, dt, substeps, integ, drag, ground):
     for _ in range(substeps):
         if integ == RK4:
             for j in range(m):
-                _substep_lane(W, j, h, RK4, drag, ground)
+                _substep_rk4(W, j, h, drag, ground)
         elif integ == REPORT:
             for j in range(m):
-                _substep_lane(W, j, h, REPORT, drag, ground)
+                _substep_report(W, j, h, drag, ground)
         else:
             for j in range(m):
-                _substep_lane(W, j, h, EULER, drag, ground)
+                _substep_euler(W, j, h, drag, ground)
 
 
 @inline
@@ -363,23 +386,31 @@ def _run_chunk(k, params, states, cmds, fext, text, dt, substeps, integ, drag, g
         lanes_get(W, j, states[i0 + j])
 
 
-@jit
-def run_serial(params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out, touch,
-               bad):
-    """Integrate all vehicles on one core (see `_run_chunk`)."""
-    for k in range((states.shape[0] + CHUNK - 1) // CHUNK):
+@jit_nogil
+def run_chunks(k0, k1, params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out,
+               touch, bad):
+    """Integrate the vehicles of chunks k0 .. k1 - 1 on the calling thread (see `_run_chunk`)."""
+    for k in range(k0, k1):
         _run_chunk(k, params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out,
                    touch, bad)
 
 
-@jit_parallel
-def run_parallel(params, states, cmds, fext, text, dt, substeps, integ, drag, ground, out, touch,
-                 bad):
-    """Integrate all vehicles, chunks spread over all cores (see `_run_chunk`)."""
-    for k in prange((states.shape[0] + CHUNK - 1) // CHUNK):
-        # np.int64: a prange index is unsigned, and unsigned with signed unifies to float
-        _run_chunk(np.int64(k), params, states, cmds, fext, text, dt, substeps, integ, drag,
-                   ground, out, touch, bad)
+@jit_nogil
+def run_claimed(counter, threads, params, states, cmds, fext, text, dt, substeps, integ, drag,
+                ground, out, touch, bad):
+    """`_run_chunk` for ranges of chunks claimed from `counter` until none is left, on each of
+    the `threads` threads of a parallel rollout (`quad_env.threads.run_claimed`); returns the
+    chunks done after this thread's last range."""
+    chunks = (states.shape[0] + CHUNK - 1) // CHUNK
+    done = 0
+    while True:
+        k0, k1 = claim(counter, chunks, threads)
+        if k0 >= chunks:
+            return done
+        for k in range(k0, k1):
+            _run_chunk(k, params, states, cmds, fext, text, dt, substeps, integ, drag, ground,
+                       out, touch, bad)
+        done = atomic_add(counter, DONE, k1 - k0) + k1 - k0
 
 
 @jit

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .. import dynamics, vehicles
+from .. import compilation, dynamics, threads, vehicles
 from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
 from ..dynamics.layout import L_DECAY, L_PARAM, LANES, PARAM_DIM
@@ -87,7 +87,8 @@ class QuadCore:
     def __init__(self, task: str | Task, n: int, *, vehicle="ae352", profile="nominal",
                  profile_overrides=None, control_hz: float = 50.0, substeps: int = 1,
                  integrator: str = "rk4", action_type: str = "normalized",
-                 random_start_time: bool = False, start_spread: float | None = None):
+                 random_start_time: bool = False, start_spread: float | None = None,
+                 num_threads: int | None = None):
         if isinstance(task, str):
             if task not in TASKS:
                 raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASKS)}")
@@ -157,7 +158,9 @@ class QuadCore:
         self._action = np.zeros((n, 4))  # the checked action (`check_action`)
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
-        self._parallel = n >= dynamics.PARALLEL_MIN_VEHICLES
+        # threads of the compiled step (`quad_env.threads`); small batches run on one
+        self.num_threads = threads.resolve_threads(num_threads)
+        self._threads = self.num_threads if n >= dynamics.PARALLEL_MIN_VEHICLES else 1
         # autoreset outputs of the compiled step (valid until the next step); the final states
         # go into a fresh array per step (`_advance`), this one stands in where none is written
         self._final_obs = np.zeros((n, self.obs_dim), np.float32)
@@ -181,6 +184,7 @@ class QuadCore:
         self._outs = self._new_outputs()
         self.set_time_limit(None, summary_every_step=True)  # the single env's; see the method
         self._link()
+        compilation.announce("the env step", kernels.step)
 
     def _link(self) -> None:
         """Make the cursors views of the array the compiled step reads (again after
@@ -397,8 +401,10 @@ class QuadCore:
         # with autoreset, a fresh final state (N, 17), filled in the compiled step
         final_state = np.empty_like(self._final_state) if autoreset else self._final_state
         args = (bool(autoreset), a, obs, *outs, *self._held(), final_state, self._pending)
-        if self._parallel:
-            kernels.step_parallel(*args)
+        if self._threads > 1:
+            step = kernels.step_claimed
+            nt = self._threads
+            threads.run_claimed(lambda counter: step(counter, nt, *args), -(-self.n // LANES), nt)
         else:
             kernels.step(0, self.n, *args)
         return obs, outs, final_state

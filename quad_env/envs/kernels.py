@@ -2,9 +2,10 @@
 task checks, metrics and observation for each vehicle, in one pass (numba).
 
 One function per vehicle (`_act_one` and `_evaluate_one` around the dynamics, which advance
-LANES vehicles at once in SIMD lanes; `_reset_one`, `_observe_one`); `step` loops over a
-range of vehicles on one core, `step_parallel` over all cores in blocks; `restart` starts new
-episodes, also inside `step` for the vehicles whose episode ended (same-step autoreset).
+LANES vehicles at once in SIMD lanes; `_reset_one`, `_observe_one`); `step` runs a range of
+vehicles (large batches run as blocks on several threads, `quad_env.threads`; it releases the
+GIL); `restart` starts new episodes, also inside `step` for the vehicles whose episode ended
+(same-step autoreset).
 Python (`QuadCore`) only validates the action, refills each vehicle's blocks of noise and reset
 draws from its own Generator when they run out, and builds the info dicts.
 Measured (`docs/speed.md`): the numpy version of this step ran 3,150 single steps/s and
@@ -19,7 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from ..dynamics import kernels as dyn
 from ..dynamics.layout import (L_TOUCH, LANES, P_INV_I, P_INV_MASS, P_IXX, P_KM, P_KT, P_MASS,
@@ -27,6 +28,7 @@ from ..dynamics.layout import (L_TOUCH, LANES, P_INV_I, P_INV_MASS, P_IXX, P_KM,
 from ..energy import power_per_rotor
 from ..rotations import euler_zyx_to_quat_scalar, rotmat_rows
 from ..scalar_math import atan2
+from ..threads import DONE, atomic_add, claim
 from ..tasks import checks as C
 from .layout import (COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRAG, E_DT,
                      E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
@@ -71,23 +73,16 @@ I_TD, I_CRASHED, I_LANDED, I_SUCCESS, I_HAS_TD = (I_[k] for k in (  # flags
     "touchdown", "crashed", "landed", "is_success", "has_touchdown"))
 S_FLOAT0, S_INT0, S_BOOL0 = SUMMARY_ROWS
 
-# Fast-math without its no-NaN/no-inf assumptions (NaN marks "no touchdown" and non-finite
-# states must stay detectable) for the env's own per-vehicle code, which runs the same scalar
-# instructions for every vehicle, alone or in a batch; the dynamics, which run in SIMD lanes,
-# are a separate function with strict arithmetic (`quad_env.dynamics.kernels`). And numba's
-# reference counting (NRT) off: every array here belongs to the Python caller, which holds it
-# for the whole call, and nothing here allocates (an array expression would not compile). With
-# NRT on, the array parameters of the inlined helpers and the views (state[i], ref[0, k], ...)
-# left about 44 atomic increments and decrements per vehicle-step that numba's pruning did not
-# remove: the step took 950 ns per vehicle-step against 600 ns without them (one core,
-# N = 4096, timings alternating in one process; `docs/speed.md`).
-FASTMATH = {"contract", "arcp", "nsz", "reassoc"}
-_FLAGS = dict(cache=True, error_model="numpy", fastmath=FASTMATH, _nrt=False)
+# Strict IEEE arithmetic (no fast-math), as in the dynamics: every compiled copy of this code
+# (the serial step, the parallel one, a fresh compile or the cache) rounds alike, so a vehicle's
+# trajectory does not depend on the path that ran it (fast-math cost 5 % at N = 4096 to lose
+# that). Numba's reference counting (NRT) off: every array here belongs to the Python caller,
+# which holds it for the whole call, and nothing here allocates (an array expression would not
+# compile); with NRT on, the step took 950 ns per vehicle-step against 600 ns (`docs/speed.md`).
+_FLAGS = dict(cache=True, error_model="numpy", nogil=True, _nrt=False)
 jit = njit(**_FLAGS)
-# Helpers are inlined at numba's IR level (measured with NRT on: a call that passed arrays cost
-# 270 ns of 990 per vehicle-step).
-inline = njit(inline="always", **_FLAGS)
-jit_parallel = njit(parallel=True, **_FLAGS)
+# Per-vehicle helpers: compiled once each, inlined by LLVM (see `quad_env.dynamics.kernels`).
+inline = njit(forceinline=True, **_FLAGS)
 
 
 @inline
@@ -101,7 +96,8 @@ def _clip(v, lo):
     return min(max(v, lo), -lo)
 
 
-@inline
+@njit("void(float32[:, ::1], int64, int64, float64[::1], float64, float64, float64)",
+      forceinline=True, **_FLAGS)  # typed once (a literal j would compile one version each)
 def _put3(obs, i, j, obs_lo, a, b, c):
     """obs[i, j:j + 3] = a, b, c, clipped into the Box.
 
@@ -116,9 +112,11 @@ def _put3(obs, i, j, obs_lo, a, b, c):
 
 @inline
 def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, q, vb, ref,
-                 ends, ec, obs_lo, obs, update_average):
+                 ends, ec, obs_lo, obs, decay):
     """Write vehicle i's observation (layout: env docstring) into obs[i], clipped into the Box
-    (bounds obs_lo, -obs_lo), float32; the observation noise is row q of its noise block."""
+    (bounds obs_lo, -obs_lo), float32; the observation noise is row q of its noise block. The
+    moving average of the position error decays by `decay` (1.0: it stays as it is; a float,
+    not a bool, so that both callers share one compiled version)."""
     pn0 = pn1 = pn2 = vn0 = vn1 = vn2 = rn0 = rn1 = rn2 = 0.0
     if ec[E_NOISE] > 0:
         pn0, pn1, pn2 = (ec[E_OBS_POS] * noise[i, q, 3], ec[E_OBS_POS] * noise[i, q, 4],
@@ -130,11 +128,10 @@ def _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, 
     px, py, pz = s[0] + pn0, s[1] + pn1, s[2] + pn2
     vx, vy, vz = s[3] + vn0, s[4] + vn1, s[5] + vn2
     ex, ey, ez = e_pos[0] + pn0, e_pos[1] + pn1, e_pos[2] + pn2
-    if update_average:
-        d = ec[E_ERR_DECAY]
-        vb[i, V_ERR_AVG] = d * vb[i, V_ERR_AVG] + (1.0 - d) * ex
-        vb[i, V_ERR_AVG + 1] = d * vb[i, V_ERR_AVG + 1] + (1.0 - d) * ey
-        vb[i, V_ERR_AVG + 2] = d * vb[i, V_ERR_AVG + 2] + (1.0 - d) * ez
+    d = decay
+    vb[i, V_ERR_AVG] = d * vb[i, V_ERR_AVG] + (1.0 - d) * ex
+    vb[i, V_ERR_AVG + 1] = d * vb[i, V_ERR_AVG + 1] + (1.0 - d) * ey
+    vb[i, V_ERR_AVG + 2] = d * vb[i, V_ERR_AVG + 2] + (1.0 - d) * ez
     w_max = ec[E_W_MAX]
     _put3(obs, i, 0, obs_lo, ex, ey, ez)
     _put3(obs, i, 3, obs_lo, vx, vy, vz)
@@ -355,7 +352,7 @@ def _evaluate_one(i, j, W, state, vb, noise, noise_idx, ref, ends, tc, ec, obs_l
     info[I_R0 + 4, i], info[I_R0 + 5, i], info[I_R0 + 6, i] = r4, r5, r6
     if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:
         _summary(i, vb, tc, ec, crashed, info, counts, flags)
-    else:  # zero (here, in parallel: zeroing the rows in numpy cost 50 us per step at N = 4096)
+    else:  # zero (here: zeroing the rows in numpy cost 50 us per step at N = 4096)
         for r in range(S_FLOAT0, INFO_DIM):  # (constant bounds: unrolled)
             info[r, i] = 0.0
         for r in range(S_INT0, COUNT_DIM):
@@ -363,7 +360,7 @@ def _evaluate_one(i, j, W, state, vb, noise, noise_idx, ref, ends, tc, ec, obs_l
         for r in range(S_BOOL0, FLAG_DIM):
             flags[r, i] = False
     _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, q, vb, ref, ends,
-                 ec, obs_lo, obs, True)
+                 ec, obs_lo, obs, ec[E_ERR_DECAY])
 
 
 @inline
@@ -385,12 +382,11 @@ def _summary(i, vb, tc, ec, crashed, info, counts, flags):
     counts[I_STEPS, i] = int(vb[i, V_STEPS])
 
 
-@jit  # not inlined into step_parallel: numba's parfor analysis trips over IR-inlined tuples
+@jit
 def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, state, packed,
          packed_all, vb, noise, draws, cursors, delay, lanes, ref, ends, tc, ec, rc, obs_lo,
          final_obs, final_state, pending):
-    """Vehicles lo .. hi - 1, one core (one call per block: with reference counting on, passing
-    the arrays cost 70 ns per vehicle-step when it was one call per vehicle), LANES at a time:
+    """Vehicles lo .. hi - 1 (lo a multiple of LANES), on the calling thread, LANES at a time:
     each vehicle's first half (`_act_one`) into lane buffer lanes[first vehicle // LANES], the
     dynamics of all of them (`dyn.advance_lanes`, in SIMD lanes), each one's second half
     (`_evaluate_one`). `cursors`: the next row of each vehicle's noise block and of its
@@ -400,8 +396,8 @@ def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, st
     With `autoreset`, a vehicle whose episode ended is restarted in the same call (`restart`);
     pending[i] is left True where its buffered draws ran out (Python refills them and calls
     `restart` for those), False elsewhere; final_state[i] is its last state, zero for the
-    vehicles whose episode goes on (filled here, in parallel: zeroing and gathering the rows in
-    numpy cost 40 to 90 us per step at N = 4096). Python passes int64 bounds and one bool, as this
+    vehicles whose episode goes on (filled here: zeroing and gathering the rows in numpy cost 40
+    to 90 us per step at N = 4096). Python passes int64 bounds and one bool, as this
     does to `restart`, so that one compiled version serves every caller (a literal argument
     compiles another: measured 65 s each on this machine)."""
     noise_idx = cursors[0]
@@ -426,21 +422,24 @@ def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, st
                 delay, lanes, ref, ends, ec, rc, obs_lo, obs, final_obs, final_state)
 
 
-#: Vehicles per parallel work item: one lane buffer.
-BLOCK = LANES
-
-
-@jit_parallel
-def step_parallel(autoreset, a, obs, reward, term, trunc, info, counts, flags, state, packed,
-                  packed_all, vb, noise, draws, cursors, delay, lanes, ref, ends, tc, ec, rc,
-                  obs_lo, final_obs, final_state, pending):
-    """All vehicles spread over all cores, in blocks of BLOCK (see `step`)."""
+@jit
+def step_claimed(counter, threads, autoreset, a, obs, reward, term, trunc, info, counts, flags,
+                 state, packed, packed_all, vb, noise, draws, cursors, delay, lanes, ref, ends,
+                 tc, ec, rc, obs_lo, final_obs, final_state, pending):
+    """`step` for ranges of vehicles claimed from `counter` until none is left, on each of the
+    `threads` threads of a parallel step (`quad_env.threads.run_claimed`); returns the number of
+    lane blocks done after this thread's last range."""
     n = state.shape[0]
-    for b in prange((n + BLOCK - 1) // BLOCK):
-        lo = np.int64(b * BLOCK)
-        step(lo, np.int64(min(n, lo + BLOCK)), autoreset, a, obs, reward, term, trunc, info,
+    units = (n + LANES - 1) // LANES
+    done = 0
+    while True:
+        b0, b1 = claim(counter, units, threads)
+        if b0 >= units:
+            return done
+        step(b0 * LANES, min(b1 * LANES, n), autoreset, a, obs, reward, term, trunc, info,
              counts, flags, state, packed, packed_all, vb, noise, draws, cursors, delay, lanes,
              ref, ends, tc, ec, rc, obs_lo, final_obs, final_state, pending)
+        done = atomic_add(counter, DONE, b1 - b0) + b1 - b0
 
 
 @jit
@@ -475,7 +474,7 @@ def restart(lo, hi, mask, copy_final, state, packed, packed_all, vb, noise, draw
         k = int(vb[i, V_K])
         rot, heading, e_pos, e_vel, yaw_e, phase = _kinematics(s, ref, k)
         _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, q, vb, ref,
-                     ends, ec, obs_lo, obs, False)
+                     ends, ec, obs_lo, obs, 1.0)
 
 
 @jit
@@ -483,9 +482,8 @@ def copy_finite(src, dst):
     """dst[:] = src (1-D, into float64); returns whether no element is NaN or infinite.
 
     One pass without a branch per value, so that it vectorizes: v * 0 is 0 for finite v and NaN
-    for inf and NaN (the env's fast-math flags assume neither away). At N = 4096: 3 us for the
-    float32 actions; numpy's conversion and a check here with an early exit took 23 us per
-    step in the env step.
+    for inf and NaN. At N = 4096: 3 us for the float32 actions; numpy's conversion and a check
+    here with an early exit took 23 us per step in the env step.
     """
     acc = 0.0
     for i in range(src.shape[0]):

@@ -40,8 +40,8 @@ C_PAD_TOL, C_TD_SPEED_MAX, C_TD_TILT_MAX, C_CRASH_TILT = 19, 20, 21, 22
 C_PH_LINE1, C_PH_LINE2, C_T_STOP1_END, C_T_STOP2_END, C_T_HOLD2_END, C_T_REF_LAND = range(23, 29)
 C_DIM = 29
 
-# inlined into the env step (a call that passes arrays costs reference counting)
-jit = njit(cache=True, error_model="numpy", inline="always")
+# inlined into the env step by LLVM; no reference counting (the env step's arrays, held by it)
+jit = njit(cache=True, error_model="numpy", forceinline=True, _nrt=False)
 
 
 @jit

@@ -1,0 +1,107 @@
+"""Where numba keeps the compiled kernels, and the one line said while they compile.
+
+numba caches compiled code next to the sources (`__pycache__`) when that is writable, else in
+the user-wide cache (`~/.cache/numba`); an entry is valid for the same source file contents
+(a hash) and CPU. `configure_cache()` runs on `import quad_env`, before any kernel is defined:
+
+- an installed package whose folder is read-only keeps working from the cache shipped in it:
+  its entries are copied into the user-wide cache, where numba looks next;
+- with neither writable (a read-only install and home), numba would refuse to define the
+  kernels ("no locator available"): the cache goes to a temporary folder instead, with a notice.
+
+`announce(what, dispatcher)` prints one line on stderr before the first compilation of a
+process when the cache holds nothing for `dispatcher` (a fresh install, a new CPU).
+"""
+
+from __future__ import annotations
+
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+import numba
+from numba.core.caching import _CacheLocator
+
+PACKAGE = Path(__file__).resolve().parent
+COMPILE_SECONDS = "10 to 30 s"  # a cold start measured 13 to 14 s here (bench_cold_start.py)
+_announced: set[str] = set()
+
+
+def _writable(folder: Path) -> bool:
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+        return True
+    except OSError:
+        return False
+
+
+def _user_wide_cache() -> Path:
+    from numba.misc.appdirs import AppDirs
+
+    return Path(AppDirs(appname="numba", appauthor=False).user_cache_dir)
+
+
+def _shipped() -> dict[Path, list[Path]]:
+    """{source folder: its cache files} for the package's folders that hold numba caches."""
+    out = {}
+    for cache in PACKAGE.rglob("__pycache__"):
+        files = [f for f in cache.iterdir() if f.suffix in (".nbi", ".nbc")]
+        if files:
+            out[cache.parent] = files
+    return out
+
+
+def _copy_into(root: Path, shipped: dict[Path, list[Path]]) -> None:
+    """The shipped cache files into `root`, where numba's user-level locators look for them."""
+    for folder, files in shipped.items():
+        dest = root / _CacheLocator.get_suitable_cache_subpath(str(folder / "x.py"))
+        try:
+            dest.mkdir(parents=True, exist_ok=True)
+            for f in files:
+                if not (dest / f.name).exists():
+                    shutil.copy2(f, dest / f.name)
+        except OSError:
+            return
+
+
+def configure_cache() -> None:
+    """Pick a cache numba can write (see the module docstring); quiet when nothing is wrong."""
+    if numba.config.CACHE_DIR:  # the user chose (NUMBA_CACHE_DIR)
+        return
+    folders = sorted({p.parent for p in PACKAGE.rglob("*.py")})
+    if all(_writable(f / "__pycache__") for f in folders):
+        return
+    shipped = _shipped()
+    user = _user_wide_cache()
+    if _writable(user):
+        _copy_into(user, shipped)
+        return
+    tmp = Path(tempfile.mkdtemp(prefix="quad_env-numba-"))
+    numba.config.CACHE_DIR = str(tmp)
+    _copy_into(tmp, shipped)
+    print(f"quad_env: neither the package folder nor {user} is writable; compiled kernels are "
+          f"cached in {tmp} for this process (set NUMBA_CACHE_DIR to keep them)",
+          file=sys.stderr)
+
+
+def is_cached(dispatcher) -> bool:
+    """Whether `dispatcher` has compiled code in this process or a valid entry in the cache
+    (True when that cannot be told)."""
+    if dispatcher.signatures:
+        return True
+    try:
+        return bool(dispatcher._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001  (numba internals: say nothing rather than fail)
+        return True
+
+
+def announce(what: str, dispatcher) -> None:
+    """One line on stderr before `dispatcher` first compiles (once per process and `what`)."""
+    if what in _announced:
+        return
+    _announced.add(what)
+    if not is_cached(dispatcher):
+        print(f"quad_env: compiling {what} for this machine (once; about {COMPILE_SECONDS}, "
+              f"then loaded from numba's cache)", file=sys.stderr, flush=True)
