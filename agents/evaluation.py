@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
+from gymnasium.vector import AutoresetMode
 
 import quad_env  # noqa: F401  (registers the ids)
 
@@ -38,8 +39,11 @@ class EvalResult:
 
 def make_vec(env_id: str, n: int, profile: str = "nominal", vehicle: str = "ae352",
              **env_kwargs):
+    """The native vector env with same-step autoreset (a finished episode's last state and
+    summary are in that step's infos)."""
     return gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
-                        profile=profile, vehicle=vehicle, **env_kwargs)
+                        autoreset_mode=AutoresetMode.SAME_STEP, profile=profile,
+                        vehicle=vehicle, **env_kwargs)
 
 
 def run_episodes(agent, env_id: str, n_episodes: int, *, profile: str = "nominal", seed: int = 0,
@@ -70,12 +74,14 @@ def run_episodes(agent, env_id: str, n_episodes: int, *, profile: str = "nominal
         for i, lg in logs.items():
             if finished[i]:
                 continue
+            step_info = info["final_info"] if done[i] else info
             s = info["final_state"][i] if done[i] else core.state[i]
-            lg.add(info["t"][i], s, cmd[i], info["pos_err"][i], info["yaw_err"][i],
-                   info["phase"][i], {k: info["reward_" + k][i] for k in REWARD_KEYS})
+            lg.add(step_info["t"][i], s, cmd[i], step_info["pos_err"][i],
+                   step_info["yaw_err"][i], step_info["phase"][i],
+                   {k: step_info["reward_" + k][i] for k in REWARD_KEYS})
         newly = done & ~finished
         for i in np.flatnonzero(newly):
-            ep = {k: info[k][i].item() for k in SUMMARY_KEYS}
+            ep = {k: info["final_info"][k][i].item() for k in SUMMARY_KEYS}
             ep["seed"] = seed + int(i)
             ep["terminated"] = bool(term[i])
             episodes[i] = ep

@@ -58,7 +58,8 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
     from .history import FrameStack
 
     venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
-                        max_episode_steps=max_episode_steps, **env_kwargs)
+                        autoreset_mode="same_step", max_episode_steps=max_episode_steps,
+                        **env_kwargs)
     agent = AGENTS[agent_name].for_env(venv)
     agent.bind(venv)
     rng = np.random.default_rng(seed)

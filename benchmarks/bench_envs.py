@@ -46,27 +46,33 @@ def action_bank(n: int, mode: str) -> np.ndarray:
     raise ValueError(f"unknown action mode {mode!r}; expected jitter, offset or hover")
 
 
-def bench_single(env_id, steps, profile, mode="jitter"):
-    env = gym.make(env_id, profile=profile)
+def bench_single(env_id, steps, profile, mode="jitter", render=False):
+    env = gym.make(env_id, profile=profile, render_mode="rgb_array" if render else None)
     env.reset(seed=0)
     bank = action_bank(1, mode)[:, 0]
     env.step(bank[0])  # compile (or load the compiled code) outside the timing
+    steps = steps // 40 if render else steps
     t0 = time.perf_counter()
     for k in range(steps):
         _, _, te, tr, _ = env.step(bank[k % 64])
+        if render:
+            env.render()
         if te or tr:
             env.reset()
     return steps / (time.perf_counter() - t0)
 
 
-def bench_vector(env_id, n, total, profile, sb3=False, mode="jitter"):
-    """(env-steps/s, fraction of vehicles whose episode ended per step)."""
+def bench_vector(env_id, n, total, profile, sb3=False, mode="jitter", autoreset="next_step"):
+    """(env-steps/s, fraction of vehicles whose episode ended per step). With autoreset
+    "disabled", the finished sub-envs are reset after each step (reset_mask), as a user must."""
     if sb3:
         env = SB3VecEnv.make(env_id, n, max_episode_steps=500, profile=profile)
         env.reset()
     else:
-        env = gym.make_vec(env_id, num_envs=n, max_episode_steps=500, profile=profile)
+        env = gym.make_vec(env_id, num_envs=n, max_episode_steps=500, profile=profile,
+                           autoreset_mode=autoreset)
         env.reset(seed=0)
+    manual = not sb3 and env.autoreset_mode.name == "DISABLED"
     bank = action_bank(n, mode)
     steps = NOISE_BLOCK * max(1, round(total / n / NOISE_BLOCK))
     env.step(bank[0])
@@ -80,6 +86,8 @@ def bench_vector(env_id, n, total, profile, sb3=False, mode="jitter"):
             else:
                 _, _, te, tr, _ = env.step(bank[k % 64])
                 done = te | tr
+                if manual and done.any():
+                    env.reset(options={"reset_mask": done})
             ends += int(done.sum())
         rates.append(steps * n / (time.perf_counter() - t0))
     return float(np.median(rates)), ends / (3 * steps * n)
@@ -95,16 +103,22 @@ def main(argv=None):
     print(f"# {args.env}, profile {args.profile}, {platform.machine()}, {os.cpu_count()} cores, "
           f"{time.strftime('%Y-%m-%d %H:%M %Z')}; "
           f"`python benchmarks/bench_envs.py {' '.join(sys.argv[1:] if argv is None else argv)}`")
-    print("| interface | N | actions | ends/step | env-steps/s |")
-    print("|---|---:|---|---:|---:|")
+    print("| interface | autoreset | N | actions | ends/step | env-steps/s |")
+    print("|---|---|---:|---|---:|---:|")
     rate = bench_single(args.env, args.steps, args.profile)
-    print(f"| gymnasium.make | 1 | jitter | - | {rate:,.0f} |")
-    rows = [("native vector env", n, False, "jitter") for n in args.sizes]
-    rows += [("SB3 adapter", n, True, "jitter") for n in (64, 1024)]
-    rows += [("native vector env", 4096, False, m) for m in ("offset", "hover")]
-    for name, n, sb3, mode in rows:
-        rate, ends = bench_vector(args.env, n, args.steps * 10, args.profile, sb3, mode)
-        print(f"| {name} | {n} | {mode} | {ends:.2%} | {rate:,.0f} |")
+    print(f"| gymnasium.make | - | 1 | jitter | - | {rate:,.0f} |")
+    rate = bench_single(args.env, args.steps, args.profile, render=True)
+    print(f"| gymnasium.make, render_mode='rgb_array', a frame every step | - | 1 | jitter | - | "
+          f"{rate:,.0f} |")
+    big = max(args.sizes)
+    rows = [("native vector env", "next_step", n, False, "jitter") for n in args.sizes]
+    rows += [("native vector env", m, big, False, "jitter") for m in ("same_step", "disabled")]
+    rows += [("SB3 adapter", "same_step", n, True, "jitter") for n in (64, 1024)]
+    rows += [("native vector env", "next_step", big, False, m) for m in ("offset", "hover")]
+    for name, autoreset, n, sb3, mode in rows:
+        rate, ends = bench_vector(args.env, n, args.steps * 10, args.profile, sb3, mode,
+                                  autoreset)
+        print(f"| {name} | {autoreset} | {n} | {mode} | {ends:.2%} | {rate:,.0f} |")
 
 
 if __name__ == "__main__":

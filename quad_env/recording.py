@@ -111,6 +111,54 @@ def blueprint():
         ), column_shares=[3, 2]))
 
 
+def log_scene(rec, params, reference, duration: float) -> None:
+    """The static entities: world frame, airframe, reference path over `duration` [s],
+    waypoints, landing pad, the names of the series."""
+    import rerun as rr
+
+    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+    arm = params.arm_length
+    tips = params.rotor_positions
+    rec.log("world/vehicle/arms", rr.LineStrips3D([[tips[0], tips[2]], [tips[1], tips[3]]],
+                                                  colors=[200, 200, 200], radii=0.006),
+            static=True)
+    rec.log("world/vehicle/heading", rr.Arrows3D(origins=[[0, 0, 0]], vectors=[[arm, 0, 0]],
+                                                 colors=[255, 200, 0]), static=True)
+    ref = reference.sample(np.linspace(0.0, duration, 400))
+    rec.log("world/reference", rr.LineStrips3D([ref.pos], colors=[0, 200, 0], radii=0.004),
+            static=True)
+    starts = getattr(reference, "starts", None)
+    if starts is not None:
+        ends = reference.sample(np.asarray(starts[1:]))
+        rec.log("world/waypoints", rr.Points3D(ends.pos, radii=0.03, colors=[0, 160, 255],
+                                               labels=list(reference.phase_names)), static=True)
+        pad = ends.pos[-1] * np.array([1.0, 1.0, 0.0])
+        rec.log("world/pad", rr.Boxes3D(centers=[pad], half_sizes=[[0.1, 0.1, 0.002]],
+                                        colors=[255, 255, 255]), static=True)
+    rec.log("rotors/commanded", rr.SeriesLines(names=[f"cmd {i}" for i in ROTOR_COLOURS]),
+            static=True)
+    rec.log("rotors/actual", rr.SeriesLines(names=[f"rotor {i}" for i in ROTOR_COLOURS]),
+            static=True)
+    rec.log("errors/pos_xyz", rr.SeriesLines(names=["x", "y", "z"]), static=True)
+
+
+def log_state(rec, params, state: np.ndarray, pos_err: float, trail: np.ndarray) -> None:
+    """One state (17 values) at the stream's current time: pose, rotor colours, trail, the
+    position error and rotor speeds (the live view of `render_mode="human"`)."""
+    import rerun as rr
+
+    q = state[QUAT]
+    rec.log("world/vehicle", rr.Transform3D(translation=state[POS],
+                                            quaternion=rr.Quaternion(xyzw=q[[1, 2, 3, 0]])))
+    rec.log("world/vehicle/rotors", rr.Points3D(
+        params.rotor_positions, colors=_speed_colours(state[ROTOR], params.omega_max),
+        radii=0.05))
+    rec.log("world/trail", rr.LineStrips3D([trail[::TRAIL_EVERY]], colors=[255, 120, 0],
+                                           radii=0.003))
+    rec.log("errors/position", rr.Scalars(pos_err))
+    rec.log("rotors/actual", rr.Scalars(state[ROTOR]))
+
+
 def write_rrd(log: dict, path: str | Path, *, params, reference, task_name: str = "",
               recording_id: str | None = None) -> Path:
     """Write one episode (dict of per-step arrays, row 0 = the start) to `path`."""
@@ -130,32 +178,7 @@ def write_rrd(log: dict, path: str | Path, *, params, reference, task_name: str 
     later = [rr.TimeColumn("step", sequence=steps[1:]),
              rr.TimeColumn("sim_time", duration=t[1:])]
 
-    # static scene: frame, airframe, reference, waypoints, pad, series names
-    rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    arm = params.arm_length
-    tips = params.rotor_positions
-    rec.log("world/vehicle/arms", rr.LineStrips3D([[tips[0], tips[2]], [tips[1], tips[3]]],
-                                                  colors=[200, 200, 200], radii=0.006),
-            static=True)
-    rec.log("world/vehicle/heading", rr.Arrows3D(origins=[[0, 0, 0]], vectors=[[arm, 0, 0]],
-                                                 colors=[255, 200, 0]), static=True)
-    t_ref = np.linspace(0.0, max(t[-1], 1e-3), 400)
-    ref = reference.sample(t_ref)
-    rec.log("world/reference", rr.LineStrips3D([ref.pos], colors=[0, 200, 0], radii=0.004),
-            static=True)
-    starts = getattr(reference, "starts", None)
-    if starts is not None:
-        ends = reference.sample(np.asarray(starts[1:]))
-        rec.log("world/waypoints", rr.Points3D(ends.pos, radii=0.03, colors=[0, 160, 255],
-                                               labels=list(reference.phase_names)), static=True)
-        pad = ends.pos[-1] * np.array([1.0, 1.0, 0.0])
-        rec.log("world/pad", rr.Boxes3D(centers=[pad], half_sizes=[[0.1, 0.1, 0.002]],
-                                        colors=[255, 255, 255]), static=True)
-    rec.log("rotors/commanded", rr.SeriesLines(names=[f"cmd {i}" for i in ROTOR_COLOURS]),
-            static=True)
-    rec.log("rotors/actual", rr.SeriesLines(names=[f"rotor {i}" for i in ROTOR_COLOURS]),
-            static=True)
-    rec.log("errors/pos_xyz", rr.SeriesLines(names=["x", "y", "z"]), static=True)
+    log_scene(rec, params, reference, max(t[-1], 1e-3))
 
     # per step
     pos = np.asarray(log["pos_w"], dtype=float)
@@ -164,7 +187,8 @@ def write_rrd(log: dict, path: str | Path, *, params, reference, task_name: str 
         translation=pos, quaternion=quat[:, [1, 2, 3, 0]]))
     w = np.asarray(log["rotor_speed"], dtype=float)
     rec.send_columns("world/vehicle/rotors", indexes=times, columns=rr.Points3D.columns(
-        positions=np.tile(tips, (n, 1)), colors=_speed_colours(w, params.omega_max).reshape(-1, 4),
+        positions=np.tile(params.rotor_positions, (n, 1)),
+        colors=_speed_colours(w, params.omega_max).reshape(-1, 4),
         radii=np.full(4 * n, 0.05)).partition([4] * n))
     for k in range(0, n, TRAIL_EVERY):
         rec.set_time("step", sequence=int(k))

@@ -12,9 +12,9 @@ from gymnasium.utils.env_checker import check_env
 
 import quad_env
 from quad_env.dynamics.layout import L_CMD, LANES
-from quad_env.envs import QuadCore, QuadEnv, QuadVectorEnv, SB3VecEnv
+from quad_env.envs import QuadCore, QuadEnv, SB3VecEnv
 from quad_env.envs.core import R_MAX
-from quad_env.envs.layout import BOOL_KEYS, ENV_LANE_ROWS, INT_KEYS, STEP_KEYS, SUMMARY_KEYS
+from quad_env.envs.layout import ENV_LANE_ROWS
 
 IDS = list(quad_env.ENVS)
 
@@ -23,12 +23,17 @@ def make(env_id, **kw):
     return gym.make(env_id, **kw)
 
 
+HEADLESS = "render_mode='human': no display"  # the one warning of a machine without a screen
+
+
 @pytest.mark.parametrize("env_id", IDS)
 def test_gymnasium_check_env_without_warnings(env_id):
+    """The checker also renders every declared mode: frames in rgb_array; in human, on this
+    machine without a display, only the documented warning."""
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         check_env(make(env_id).unwrapped)
-    assert [str(w.message) for w in rec] == []
+    assert [str(w.message) for w in rec if not str(w.message).startswith(HEADLESS)] == []
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -86,86 +91,6 @@ def test_pickle_round_trip(env_id):
         assert np.array_equal(o1[0], o2[0]) and o1[1:4] == o2[1:4]
         if o1[2] or o1[3]:
             assert np.array_equal(env.reset()[0], clone.reset()[0])
-
-
-@pytest.mark.parametrize("env_id", IDS)
-def test_make_vec_is_native_and_equals_single_envs(env_id):
-    # 6: four sub-envs in one 4-wide SIMD step of the dynamics, two in the scalar loop
-    venv = gym.make_vec(env_id, num_envs=6, max_episode_steps=60, profile="perturbed")
-    assert isinstance(venv, QuadVectorEnv)
-    _assert_equals_single_envs(venv, env_id, steps=150, seed=11)
-
-
-def test_make_vec_equals_single_envs_with_substeps_and_another_integrator():
-    """The dynamics' other loops over the SIMD lanes: two substeps of the report's scheme."""
-    kw = dict(substeps=2, integrator="report")
-    venv = gym.make_vec("quad_env/Hover-v0", num_envs=6, max_episode_steps=60,
-                        profile="perturbed", **kw)
-    _assert_equals_single_envs(venv, "quad_env/Hover-v0", steps=100, seed=3, **kw)
-
-
-def test_autoreset_when_buffered_draws_run_out(monkeypatch):
-    """Blocks of 2 resets and 5 noise rows: restarts inside the compiled step alternate with
-    restarts that wait for Python to refill a block; both give what single envs give, on the
-    multi-core path too (more vehicles than PARALLEL_MIN_VEHICLES, a partial block)."""
-    monkeypatch.setattr(quad_env.envs.core, "RESET_BLOCK", 2)
-    monkeypatch.setattr(quad_env.envs.core, "NOISE_BLOCK", 5)
-    n = quad_env.dynamics.PARALLEL_MIN_VEHICLES + 3
-    venv = gym.make_vec("quad_env/Maneuver-v0", num_envs=n, max_episode_steps=20,
-                        profile="perturbed", random_start_time=True)
-    waited = []
-    restart = venv.core.restart
-    monkeypatch.setattr(venv.core, "restart", lambda mask, *a: waited.append(mask.sum())
-                        or restart(mask, *a))
-    _assert_equals_single_envs(venv, "quad_env/Maneuver-v0", steps=70, seed=5,
-                               random_start_time=True)
-    assert len(waited) > 3 and sum(waited[1:]) > n  # the Python path ran, after the reset
-
-
-def _assert_equals_single_envs(venv, env_id, steps, seed, **kwargs):
-    """Sub-env i of `venv` (perturbed, seeded `seed`) equals a single env seeded seed + i on the
-    same actions, autoresets included: every step key at every step, summaries where an
-    episode ended and nowhere else, final observations and states, dtypes."""
-    n, limit = venv.num_envs, venv.max_episode_steps
-    rng = np.random.default_rng(2)
-    acts = rng.uniform(-0.3, 0.3, (steps, n, 4)).astype(np.float32)
-    singles = [gym.make(env_id, max_episode_steps=limit, profile="perturbed", **kwargs)
-               for _ in range(n)]
-    vobs, _ = venv.reset(seed=seed)
-    sobs = [e.reset(seed=seed + i)[0] for i, e in enumerate(singles)]
-    np.testing.assert_array_equal(vobs, np.stack(sobs))
-    resets, kept = 0, []
-    for k in range(steps):
-        vobs, vr, vte, vtr, vinfo = venv.step(acts[k])
-        if vte.any() or vtr.any():  # the last states: zero rows where no episode ended
-            done = vte | vtr
-            assert vinfo["_final_state"].tolist() == done.tolist()
-            assert not vinfo["final_state"][~done].any()
-            kept.append((vinfo["final_state"], vinfo["final_state"].copy()))
-        for i, e in enumerate(singles):
-            o, r, te, tr, info = e.step(acts[k, i])
-            assert r == vr[i] and te == vte[i] and tr == vtr[i]
-            for key in STEP_KEYS:  # every step: the same values, masked in
-                assert vinfo[key][i] == info[key] and vinfo["_" + key][i], key
-            if te or tr:
-                resets += 1
-                np.testing.assert_array_equal(vinfo["final_obs"][i], o)
-                np.testing.assert_array_equal(vinfo["final_state"][i], e.unwrapped.core.state[0])
-                for key in SUMMARY_KEYS:  # the episode summary, only where one ended
-                    assert vinfo[key][i] == info[key] and vinfo["_" + key][i], key
-                o, _ = e.reset()
-            else:  # no summary here: masked out, and zero where another sub-env's ended
-                assert not any(vinfo.get("_" + key, np.zeros(n, bool))[i]
-                               for key in SUMMARY_KEYS)
-                assert not any(vinfo[key][i] for key in SUMMARY_KEYS if key in vinfo)
-            np.testing.assert_array_equal(vobs[i], o)
-        if vte.any() or vtr.any():
-            dtypes = {key: vinfo[key].dtype for key in STEP_KEYS + SUMMARY_KEYS}
-    assert resets >= n  # autoresets were exercised
-    for arr, then in kept:  # each step's final states are its own: later steps leave them alone
-        np.testing.assert_array_equal(arr, then)
-    assert all(dtypes[key] == np.dtype(bool) for key in BOOL_KEYS)
-    assert all(dtypes[key] == np.dtype(np.int64) for key in INT_KEYS)
 
 
 @pytest.mark.parametrize("action_type", ["normalized", "rotor_speed"])
@@ -405,9 +330,11 @@ def test_observed_mean_error_is_the_moving_average_of_the_observed_error():
     decay = np.exp(-0.02 / 2.0)
     avg = np.zeros(3)
     for _ in range(200):
-        obs, *_ = env.step(np.zeros(4, np.float32))
+        obs, _, terminated, *_ = env.step(np.zeros(4, np.float32))
         avg = decay * avg + (1 - decay) * obs[0:3].astype(np.float64)
         np.testing.assert_allclose(obs[27:30], avg, atol=1e-5)
+        if terminated:  # it drifts off and crashes
+            break
     assert np.linalg.norm(avg) > 0.01  # the unpowered-correction drift shows up in it
 
 

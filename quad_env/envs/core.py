@@ -18,21 +18,17 @@ from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
 from ..dynamics.layout import L_DECAY, L_PARAM, LANES, PARAM_DIM
 from . import kernels
-from .layout import (BOOL_KEYS, COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY,
-                     E_DIM, E_DRAG, E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG,
-                     E_KT_NOMINAL, E_MAX_STEPS, E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV,
-                     ENV_LANE_ROWS, E_OBS_POS, E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS,
-                     E_W_HOVER, E_W_MAX, OBS_BASE_DIM,
-                     FLAG_DIM, FLOAT_KEYS, INFO_DIM, INFO_KEYS, INT_KEYS, RC_AIRBORNE_H,
-                     RC_ATT_SPREAD, RC_DIM, RC_HALF_SUBSTEP, RC_INERTIA, RC_KM,
-                     RC_KT, RC_MASS, RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD,
-                     RC_SPAN_STEPS, RC_TAU, RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD,
-                     REF_DIM,
-                     REWARD_KEYS, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, STEP_BOOL_KEYS,
-                     STEP_FLOAT_KEYS, STEP_INT_KEYS, SUMMARY_BOOL_KEYS, SUMMARY_FLOAT_KEYS,
-                     SUMMARY_ROWS,
-                     SUMMARY_INT_KEYS, SUMMARY_KEYS, VB_DIM, V_ACC, V_AIRBORNE, V_ERR_AVG,
-                     V_K, V_STEPS, V_TOUCHDOWN, V_WIND)
+from .layout import (BOOL_KEYS, COUNT_DIM, E_ACT_NOISE, E_BATTERY_WH, E_DELAY, E_DIM, E_DRAG,
+                     E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL,
+                     E_MAX_STEPS, E_N_PHASES, E_N_PREV, E_NOISE, E_NORMALIZED, E_OBS_POS,
+                     E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX,
+                     ENV_LANE_ROWS, FLAG_DIM, FLOAT_KEYS, I_, INFO_DIM, INFO_KEYS, INT_KEYS,
+                     OBS_BASE_DIM, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, RC_AIRBORNE_H,
+                     RC_ATT_SPREAD, RC_DIM, RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS,
+                     RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_SPAN_STEPS,
+                     RC_TAU, RC_VEL_SPREAD, RC_W_HOVER, RC_WIND, RC_YAW_SPREAD, REF_DIM,
+                     REWARD_KEYS, SUMMARY_KEYS, V_ACC, V_AIRBORNE, V_ERR_AVG, V_K, V_STEPS,
+                     V_TOUCHDOWN, V_WIND, VB_DIM)
 from .profiles import Profile, resolve
 
 R_MAX = kernels.R_MAX  # best possible step reward
@@ -56,12 +52,12 @@ _ROW_KEYS = FLOAT_KEYS + INT_KEYS + BOOL_KEYS  # `info_row`
 
 class StepResult(NamedTuple):
     """What `QuadCore.step` returns (all fresh arrays, except final_obs and pending, which are
-    the core's and valid until the next step, and final_state without autoreset): the
+    the core's and valid until the next step, and final_state but in SAME_STEP mode): the
     observation, reward and episode ends, the info arrays `info` (INFO_DIM, N) float64, `counts`
     (COUNT_DIM, N) int64 and `flags` (FLAG_DIM, N) bool, rows in the order of FLOAT_KEYS,
-    INT_KEYS and BOOL_KEYS; with autoreset, the last observation and state of the episodes that
-    ended (rows where terminated | truncated; final_state is zero in the other rows) and the
-    vehicles still to restart (`pending`)."""
+    INT_KEYS and BOOL_KEYS; in SAME_STEP mode, the last observation and state of the episodes
+    that ended (rows where terminated | truncated; final_state is zero in the other rows); the
+    vehicles still to restart (`pending`, handled by `step`)."""
 
     obs: np.ndarray
     reward: np.ndarray
@@ -155,6 +151,7 @@ class QuadCore:
         # array: one argument of the compiled step)
         self._cursors = np.array([np.full(n, NOISE_BLOCK), np.full(n, RESET_BLOCK)])
         self._everyone = np.ones(n, dtype=bool)
+        self._nobody = np.zeros(n, dtype=bool)
         self._action = np.zeros((n, 4))  # the checked action (`check_action`)
         self.packed = dynamics.pack_params(self.params)
         self.packed_all = np.repeat(self.packed, n, axis=0)
@@ -182,7 +179,7 @@ class QuadCore:
         self._noisy = bool(prof.per_step_noise)
         # the single env's step outputs, reused (it converts them to Python values at once)
         self._outs = self._new_outputs()
-        self.set_time_limit(None, summary_every_step=True)  # the single env's; see the method
+        self.set_time_limit(None)  # the single env's; see the method
         self._link()
         compilation.announce("the env step", kernels.step)
 
@@ -226,6 +223,11 @@ class QuadCore:
                                self._ends, self.tc, self.ec, self.rc, self._obs_lo,
                                self._final_obs)
         return self._held_args
+
+    def reference_now(self, i: int) -> tuple[np.ndarray, int]:
+        """Vehicle i's reference position [m] and phase at its current time (from the table)."""
+        row = self.ref[0, min(int(self.vb[i, V_K]), self.ref.shape[1] - 1)]
+        return row[R_POS:R_POS + 3], int(row[R_PHASE])
 
     # ---- views of the per-vehicle buffer --------------------------------------------------------
     @property
@@ -318,13 +320,15 @@ class QuadCore:
         return self._action
 
     # ---- reset -------------------------------------------------------------------------------
-    def set_rngs(self, rngs: list[np.random.Generator]) -> None:
-        """One Generator per vehicle; buffered draws are discarded (drawn anew)."""
+    def set_rngs(self, rngs: list[np.random.Generator], mask: np.ndarray | None = None) -> None:
+        """One Generator per vehicle; the buffered draws of the vehicles in `mask` (default:
+        all) are discarded (drawn anew from their new Generators)."""
         if len(rngs) != self.n:
             raise ValueError(f"need {self.n} generators, got {len(rngs)}")
         self.rngs = list(rngs)
-        self.noise_idx[:] = NOISE_BLOCK
-        self.draws_idx[:] = RESET_BLOCK
+        mask = self._everyone if mask is None else mask
+        self.noise_idx[mask] = NOISE_BLOCK
+        self.draws_idx[mask] = RESET_BLOCK
 
     def _refill(self, mask: np.ndarray) -> None:
         """Refill the empty blocks of reset draws, then of noise (noisy profiles), of the
@@ -361,14 +365,13 @@ class QuadCore:
         return obs
 
     # ---- step --------------------------------------------------------------------------------
-    def set_time_limit(self, max_steps: int | None, summary_every_step: bool) -> None:
+    def set_time_limit(self, max_steps: int | None) -> None:
         """Truncate episodes after `max_steps` (None: never; the single env leaves it to
-        gymnasium's TimeLimit) and compute the summary rows every step or only at the end of an
-        episode (the vector env reads them only there)."""
-        if max_steps is not None and (int(max_steps) != max_steps or max_steps < 1):
+        gymnasium's TimeLimit)."""
+        if max_steps is not None and (isinstance(max_steps, bool) or int(max_steps) != max_steps
+                                      or max_steps < 1):
             raise ValueError(f"max_episode_steps must be a positive integer, got {max_steps!r}")
         self.ec[E_MAX_STEPS] = 0 if max_steps is None else int(max_steps)
-        self.ec[E_ALWAYS_SUMMARY] = float(summary_every_step)
 
     def _new_outputs(self) -> tuple:
         """reward, terminated, truncated, info, counts, flags: empty arrays for one step."""
@@ -377,30 +380,42 @@ class QuadCore:
                 np.empty((INFO_DIM, n)), np.empty((COUNT_DIM, n), np.int64),
                 np.empty((FLAG_DIM, n), bool))
 
-    def step(self, action: np.ndarray, autoreset: bool = False, fresh: bool = True) -> StepResult:
-        """Advance all vehicles one control step (see `StepResult`). The summary rows are set
-        every step or only where an episode ended, zero elsewhere (`set_time_limit`). With
-        `autoreset`, the vehicles whose episode ended start a new one in the same step (their
-        new first observation is in `obs`). `fresh=False` reuses the core's arrays for all but
-        the observation (for a caller that copies them out before the next step). Info arrays
-        are key-major, so that each key is one contiguous array (vehicle-major, reading 16 keys
-        cost 100 us at N = 4096)."""
-        obs, outs, final_state = self._advance(action, autoreset, fresh)
+    def step(self, action: np.ndarray, mode: int = kernels.NO_RESET, fresh: bool = True,
+             resetting: np.ndarray | None = None) -> StepResult:
+        """Advance all vehicles one control step (see `StepResult`); every step's info holds the
+        running episode summary (as if the episode ended now). `mode` (`kernels.NO_RESET`,
+        `SAME_STEP`, `NEXT_STEP`): in SAME_STEP the vehicles whose episode ended start a new one
+        in the same step (their new first observation is in `obs`); in NEXT_STEP the vehicles
+        in `resetting` start a new episode instead of stepping (reward 0, no episode end).
+        `fresh=False` reuses the core's arrays for all but the observation (for a caller that
+        copies them out before the next step). Info arrays are key-major, so that each key is
+        one contiguous array (vehicle-major, reading 16 keys cost 100 us at N = 4096)."""
+        obs, outs, final_state = self._advance(action, mode, fresh, resetting)
+        if self._pending.any():  # their buffered draws ran out: refilled, then restarted
+            self.restart(self._pending, obs)
+            if mode == kernels.NEXT_STEP:
+                outs[3][I_["t"], self._pending] = self.t[self._pending]
         return StepResult(obs, *outs, self._final_obs, final_state, self._pending)
 
-    def _advance(self, action, autoreset: bool = False, fresh: bool = True) -> tuple:
-        """`step` without the StepResult (the single env's path: 1 us per step less): obs,
-        the outputs, the final state."""
+    def _advance(self, action, mode: int = kernels.NO_RESET, fresh: bool = True,
+                 resetting: np.ndarray | None = None) -> tuple:
+        """`step` without the StepResult and the second restart (the single env's path: 1 us
+        per step less): obs, the outputs, the final state."""
         a = self.check_action(action)
+        if resetting is None or mode != kernels.NEXT_STEP:
+            resetting = self._nobody
+        elif resetting.any():
+            self._refill(resetting)  # as a reset draws them: reset draws, then noise
         if self._noisy:
             self._refill_blocks(self.noise, self.noise_idx, self._everyone, "standard_normal")
         self._k_hi += 1
         self._ensure_table(self._k_hi)
         obs = np.empty((self.n, self.obs_dim), np.float32)
         outs = self._new_outputs() if fresh else self._outs
-        # with autoreset, a fresh final state (N, 17), filled in the compiled step
-        final_state = np.empty_like(self._final_state) if autoreset else self._final_state
-        args = (bool(autoreset), a, obs, *outs, *self._held(), final_state, self._pending)
+        # in SAME_STEP mode, a fresh final state (N, 17), filled in the compiled step
+        same = mode == kernels.SAME_STEP
+        final_state = np.empty_like(self._final_state) if same else self._final_state
+        args = (int(mode), a, obs, *outs, *self._held(), final_state, resetting, self._pending)
         if self._threads > 1:
             step = kernels.step_claimed
             nt = self._threads
@@ -410,25 +425,17 @@ class QuadCore:
         return obs, outs, final_state
 
     @staticmethod
-    def info_dict(res: StepResult, summary: bool = False) -> dict[str, np.ndarray]:
-        """{key: (N,) array} of the step keys (or the summary keys): views of the rows of the
-        step's info arrays, in STEP_KEYS (SUMMARY_KEYS) order."""
-        sf, si, sb = SUMMARY_ROWS
-        if summary:
-            out = dict(zip(SUMMARY_FLOAT_KEYS, res.info[sf:], strict=True))
-            out.update(zip(SUMMARY_INT_KEYS, res.counts[si:], strict=True))
-            out.update(zip(SUMMARY_BOOL_KEYS, res.flags[sb:], strict=True))
-        else:
-            out = dict(zip(STEP_FLOAT_KEYS, res.info[:sf], strict=True))
-            out.update(zip(STEP_INT_KEYS, res.counts[:si], strict=True))
-            out.update(zip(STEP_BOOL_KEYS, res.flags[:sb], strict=True))
+    def info_dict(info: np.ndarray, counts: np.ndarray, flags: np.ndarray
+                  ) -> dict[str, np.ndarray]:
+        """{key: (N,) array} of every info key, views of the rows of a step's info arrays."""
+        out = dict(zip(FLOAT_KEYS, info, strict=True))
+        out.update(zip(INT_KEYS, counts, strict=True))
+        out.update(zip(BOOL_KEYS, flags, strict=True))
         return out
 
     @staticmethod
     def info_row(info: np.ndarray, counts: np.ndarray, flags: np.ndarray, i: int) -> dict:
-        """Vehicle i's info as Python scalars, every key: the floats, then the counts, then the
-        flags (one dict built at once: 3 us less per single-env step than in INFO_KEYS order;
-        the rows match the keys by construction of the layout, so zip is not strict)."""
-        return dict(zip(_ROW_KEYS, info[:, i].tolist() + counts[:, i].tolist()
-                        + flags[:, i].tolist(), strict=False))
+        """Vehicle i's info as numpy scalars (float64, int64, bool_), every key: the floats,
+        then the counts, then the flags (the layout's order)."""
+        return dict(zip(_ROW_KEYS, [*info[:, i], *counts[:, i], *flags[:, i]], strict=True))
 

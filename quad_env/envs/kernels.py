@@ -30,7 +30,7 @@ from ..rotations import euler_zyx_to_quat_scalar, rotmat_rows
 from ..scalar_math import atan2
 from ..threads import DONE, atomic_add, claim
 from ..tasks import checks as C
-from .layout import (COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_DELAY, E_DRAG, E_DT,
+from .layout import (COUNT_DIM, E_ACT_NOISE, E_BATTERY_WH, E_DELAY, E_DRAG, E_DT,
                      E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL, E_MAX_STEPS,
                      E_NOISE, E_NORMALIZED, E_N_PHASES, E_N_PREV, E_OBS_POS, E_OBS_RATE, E_OBS_VEL,
                      E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX, FLAG_DIM, I_, INFO_DIM,
@@ -38,7 +38,7 @@ from .layout import (COUNT_DIM, E_ACT_NOISE, E_ALWAYS_SUMMARY, E_BATTERY_WH, E_D
                      RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS, RC_ON_GROUND,
                      RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_SPAN_STEPS, RC_TAU,
                      RC_VEL_SPREAD, RC_WIND, RC_W_HOVER, RC_YAW_SPREAD, R_COS, R_PHASE, R_POS,
-                     R_SIN, R_VEL, R_YAW, SUMMARY_ROWS, V_ACC, V_AIRBORNE, V_ENERGY, V_ERR_AVG,
+                     R_SIN, R_VEL, R_YAW, V_ACC, V_AIRBORNE, V_ENERGY, V_ERR_AVG,
                      V_GUST, V_K, V_LANDED, V_MAX_ERR, V_MAX_HEAD, V_RETURN, V_SQ_ERR, V_STEPS,
                      V_TOUCHDOWN, V_WIND, X_EFFORT)
 
@@ -71,7 +71,6 @@ I_R0 = I_["reward_position"]  # the 7 reward components follow in REWARD_KEYS or
 I_PHASE, I_STEPS = I_["phase"], I_["episode_steps"]  # counts
 I_TD, I_CRASHED, I_LANDED, I_SUCCESS, I_HAS_TD = (I_[k] for k in (  # flags
     "touchdown", "crashed", "landed", "is_success", "has_touchdown"))
-S_FLOAT0, S_INT0, S_BOOL0 = SUMMARY_ROWS
 
 # Strict IEEE arithmetic (no fast-math), as in the dynamics: every compiled copy of this code
 # (the serial step, the parallel one, a fresh compile or the cache) rounds alike, so a vehicle's
@@ -350,15 +349,7 @@ def _evaluate_one(i, j, W, state, vb, noise, noise_idx, ref, ends, tc, ec, obs_l
     flags[I_LANDED, i] = landed
     info[I_R0, i], info[I_R0 + 1, i], info[I_R0 + 2, i], info[I_R0 + 3, i] = r0, r1, r2, r3
     info[I_R0 + 4, i], info[I_R0 + 5, i], info[I_R0 + 6, i] = r4, r5, r6
-    if ec[E_ALWAYS_SUMMARY] > 0 or term[i] or trunc[i]:
-        _summary(i, vb, tc, ec, crashed, info, counts, flags)
-    else:  # zero (here: zeroing the rows in numpy cost 50 us per step at N = 4096)
-        for r in range(S_FLOAT0, INFO_DIM):  # (constant bounds: unrolled)
-            info[r, i] = 0.0
-        for r in range(S_INT0, COUNT_DIM):
-            counts[r, i] = 0
-        for r in range(S_BOOL0, FLAG_DIM):
-            flags[r, i] = False
+    _summary(i, vb, tc, ec, crashed, info, counts, flags)
     _observe_one(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, q, vb, ref, ends,
                  ec, obs_lo, obs, ec[E_ERR_DECAY])
 
@@ -382,50 +373,77 @@ def _summary(i, vb, tc, ec, crashed, info, counts, flags):
     counts[I_STEPS, i] = int(vb[i, V_STEPS])
 
 
+# autoreset modes of the compiled step (`step`'s `mode`)
+NO_RESET, SAME_STEP, NEXT_STEP = 0, 1, 2
+
+
 @jit
-def step(lo, hi, autoreset, a, obs, reward, term, trunc, info, counts, flags, state, packed,
+def step(lo, hi, mode, a, obs, reward, term, trunc, info, counts, flags, state, packed,
          packed_all, vb, noise, draws, cursors, delay, lanes, ref, ends, tc, ec, rc, obs_lo,
-         final_obs, final_state, pending):
+         final_obs, final_state, resetting, pending):
     """Vehicles lo .. hi - 1 (lo a multiple of LANES), on the calling thread, LANES at a time:
     each vehicle's first half (`_act_one`) into lane buffer lanes[first vehicle // LANES], the
     dynamics of all of them (`dyn.advance_lanes`, in SIMD lanes), each one's second half
     (`_evaluate_one`). `cursors`: the next row of each vehicle's noise block and of its
-    reset-draw block (one argument, as each costs the call 0.2 us here; passing ec, rc, tc and
-    obs_lo as views of one array too made the step 4 % slower at N = 4096).
+    reset-draw block (one argument, as each costs the call 0.2 us here).
 
-    With `autoreset`, a vehicle whose episode ended is restarted in the same call (`restart`);
-    pending[i] is left True where its buffered draws ran out (Python refills them and calls
-    `restart` for those), False elsewhere; final_state[i] is its last state, zero for the
-    vehicles whose episode goes on (filled here: zeroing and gathering the rows in numpy cost 40
-    to 90 us per step at N = 4096). Python passes int64 bounds and one bool, as this
-    does to `restart`, so that one compiled version serves every caller (a literal argument
-    compiles another: measured 65 s each on this machine)."""
+    `mode` (autoreset): NO_RESET steps every vehicle. SAME_STEP: a vehicle whose episode ended
+    is restarted in the same call (`restart`), final_obs[i] and final_state[i] are its last
+    observation and state (final_state is zero for the vehicles whose episode goes on).
+    NEXT_STEP: the vehicles in `resetting` (whose episode ended at the last step) are not
+    stepped but restarted, with reward 0, no episode end and zero info but the time. pending[i]
+    is left True where a restart found its buffered draws used up (Python refills them and calls
+    `restart` for those), False elsewhere. Python passes int64 bounds and an int mode, so that
+    one compiled version serves every caller."""
     noise_idx = cursors[0]
     params = packed_all if rc[RC_RANDOMIZE] > 0 else packed
     dt, substeps, integ, drag = ec[E_DT], int(ec[E_SUBSTEPS]), int(ec[E_INTEG]), ec[E_DRAG] > 0
+    skip = mode == NEXT_STEP
     for b0 in range(lo, hi, LANES):
         b1 = min(b0 + LANES, hi)
         W = lanes[b0 // LANES]
         for i in range(b0, b1):
-            _act_one(i, i - b0, W, a, state, params, vb, noise, noise_idx, delay, ec)
+            if not (skip and resetting[i]):
+                _act_one(i, i - b0, W, a, state, params, vb, noise, noise_idx, delay, ec)
         dyn.advance_lanes(W, b1 - b0, dt, substeps, integ, drag, True)  # ground plane on
         for i in range(b0, b1):
-            _evaluate_one(i, i - b0, W, state, vb, noise, noise_idx, ref, ends, tc, ec, obs_lo,
-                          obs, reward, term, trunc, info, counts, flags)
-    if autoreset:
+            if not (skip and resetting[i]):
+                _evaluate_one(i, i - b0, W, state, vb, noise, noise_idx, ref, ends, tc, ec,
+                              obs_lo, obs, reward, term, trunc, info, counts, flags)
+    if mode == SAME_STEP:
         for i in range(lo, hi):
             pending[i] = term[i] or trunc[i]
             if not pending[i]:  # still flying: a zero row (a finished one's is its last state)
                 for j in range(STATE_DIM):
                     final_state[i, j] = 0.0
-        restart(lo, hi, pending, autoreset, state, packed, packed_all, vb, noise, draws, cursors,
+        restart(lo, hi, pending, True, state, packed, packed_all, vb, noise, draws, cursors,
                 delay, lanes, ref, ends, ec, rc, obs_lo, obs, final_obs, final_state)
+    elif mode == NEXT_STEP:
+        for i in range(lo, hi):
+            pending[i] = resetting[i]
+            if resetting[i]:
+                reward[i] = 0.0
+                term[i] = trunc[i] = False
+                for r in range(INFO_DIM):  # (constant bounds: unrolled)
+                    info[r, i] = 0.0
+                for r in range(COUNT_DIM):
+                    counts[r, i] = 0
+                for r in range(FLAG_DIM):
+                    flags[r, i] = False
+        restart(lo, hi, pending, False, state, packed, packed_all, vb, noise, draws, cursors,
+                delay, lanes, ref, ends, ec, rc, obs_lo, obs, final_obs, final_state)
+        for i in range(lo, hi):
+            if resetting[i]:
+                info[I_T, i] = vb[i, V_K] * dt
+    else:
+        for i in range(lo, hi):
+            pending[i] = False
 
 
 @jit
-def step_claimed(counter, threads, autoreset, a, obs, reward, term, trunc, info, counts, flags,
+def step_claimed(counter, threads, mode, a, obs, reward, term, trunc, info, counts, flags,
                  state, packed, packed_all, vb, noise, draws, cursors, delay, lanes, ref, ends,
-                 tc, ec, rc, obs_lo, final_obs, final_state, pending):
+                 tc, ec, rc, obs_lo, final_obs, final_state, resetting, pending):
     """`step` for ranges of vehicles claimed from `counter` until none is left, on each of the
     `threads` threads of a parallel step (`quad_env.threads.run_claimed`); returns the number of
     lane blocks done after this thread's last range."""
@@ -436,9 +454,9 @@ def step_claimed(counter, threads, autoreset, a, obs, reward, term, trunc, info,
         b0, b1 = claim(counter, units, threads)
         if b0 >= units:
             return done
-        step(b0 * LANES, min(b1 * LANES, n), autoreset, a, obs, reward, term, trunc, info,
-             counts, flags, state, packed, packed_all, vb, noise, draws, cursors, delay, lanes,
-             ref, ends, tc, ec, rc, obs_lo, final_obs, final_state, pending)
+        step(b0 * LANES, min(b1 * LANES, n), mode, a, obs, reward, term, trunc, info, counts,
+             flags, state, packed, packed_all, vb, noise, draws, cursors, delay, lanes, ref, ends,
+             tc, ec, rc, obs_lo, final_obs, final_state, resetting, pending)
         done = atomic_add(counter, DONE, b1 - b0) + b1 - b0
 
 

@@ -46,7 +46,7 @@ SUMMARY_FLOAT_KEYS = ("pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_
 SUMMARY_INT_KEYS = ("episode_steps",)
 SUMMARY_BOOL_KEYS = ("is_success", "has_touchdown")
 STEP_KEYS = STEP_FLOAT_KEYS + STEP_INT_KEYS + STEP_BOOL_KEYS  # reported every step
-SUMMARY_KEYS = SUMMARY_FLOAT_KEYS + SUMMARY_INT_KEYS + SUMMARY_BOOL_KEYS  # at an episode's end
+SUMMARY_KEYS = SUMMARY_FLOAT_KEYS + SUMMARY_INT_KEYS + SUMMARY_BOOL_KEYS  # the episode so far
 INFO_KEYS = STEP_KEYS + SUMMARY_KEYS
 FLOAT_KEYS = STEP_FLOAT_KEYS + SUMMARY_FLOAT_KEYS  # rows of each array: step keys first
 INT_KEYS = STEP_INT_KEYS + SUMMARY_INT_KEYS
@@ -59,8 +59,8 @@ SUMMARY_ROWS = (len(STEP_FLOAT_KEYS), len(STEP_INT_KEYS), len(STEP_BOOL_KEYS))
 # ---- env constants vector `ec` (float64): time step, dynamics, action map, perturbations
 (E_DT, E_SUBSTEPS, E_INTEG, E_DRAG, E_W_HOVER, E_W_MAX, E_NORMALIZED, E_N_PREV, E_PHASE_OBS,
  E_N_PHASES, E_ERR_DECAY, E_KT_NOMINAL, E_BATTERY_WH, E_ACT_NOISE, E_GUST_STD, E_GUST_PHI,
- E_OBS_POS, E_OBS_VEL, E_OBS_RATE, E_NOISE, E_DELAY, E_MAX_STEPS, E_ALWAYS_SUMMARY) = range(23)
-E_DIM = 23  # E_MAX_STEPS: the vector env's time limit (0: none); E_ALWAYS_SUMMARY: 1 = every step
+ E_OBS_POS, E_OBS_VEL, E_OBS_RATE, E_NOISE, E_DELAY, E_MAX_STEPS) = range(22)
+E_DIM = 22  # E_MAX_STEPS: the vector env's time limit (0: none)
 
 # ---- reset constants vector `rc` (float64): start distribution and parameter mismatch
 (RC_POS_SPREAD, RC_VEL_SPREAD, RC_ATT_SPREAD, RC_RATE_SPREAD, RC_YAW_SPREAD, RC_ON_GROUND,

@@ -8,8 +8,11 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.utils import seeding
 from gymnasium.vector.utils import batch_space
 
+from gymnasium.error import ResetNeeded
+
+from . import kernels
 from .core import QuadCore
-from .layout import STEP_KEYS, SUMMARY_KEYS
+from .layout import INFO_KEYS
 
 ENV_DOC = """
     ## Description
@@ -117,23 +120,40 @@ ENV_DOC = """
 
 
 def _rows_of(a: np.ndarray) -> np.ndarray:
-    """(m, D) array -> (m,) object array of its rows (views of `a`). Assigning a list to an
-    object array stores its items as they are (measured for 1 and 30 rows: 3.8 and 8.6 us;
-    np.frompyfunc 6.7 and 15 us; a Python loop 2.1 and 11 us)."""
+    """(m, D) array -> (m,) object array of its rows (views of `a`)."""
     out = np.empty(a.shape[0], dtype=object)
     out[:] = list(a)
     return out
 
 
+def check_options(options, allowed: tuple[str, ...]) -> dict:
+    """reset's options as a dict; ValueError naming an unknown key, TypeError for a non-dict."""
+    if options is None:
+        return {}
+    if not isinstance(options, dict):
+        raise TypeError(f"options must be a dict or None, got {type(options).__name__}")
+    unknown = sorted(set(options) - set(allowed), key=str)
+    if unknown:
+        raise ValueError(f"unknown reset option(s) {unknown}; this env accepts "
+                         f"{list(allowed) if allowed else 'none'}")
+    return options
+
+
+def check_render_mode(render_mode, offered: list[str]) -> str | None:
+    if render_mode is not None and render_mode not in offered:
+        raise ValueError(f"render_mode {render_mode!r} is not supported; expected one of "
+                         f"{offered} or None")
+    return render_mode
+
+
 class QuadEnv(gym.Env):
     __doc__ = "A quadrotor task driven by rotor speeds (single environment).\n" + ENV_DOC
 
-    metadata = {"render_modes": [], "render_fps": 50}
+    metadata = {"render_modes": ["rgb_array", "human"], "render_fps": 50}
 
-    def __init__(self, task: str = "hover", render_mode=None, **kwargs):
-        if render_mode is not None:
-            raise ValueError(f"render_mode {render_mode!r} is not supported; record episodes "
-                             "with quad_env's rerun wrapper instead")
+    def __init__(self, task: str = "hover", render_mode: str | None = None,
+                 render_size: tuple[int, int] = (640, 480), **kwargs):
+        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
         self.task_name = task
         self.kwargs = dict(kwargs)
         self.core = QuadCore(task, 1, **kwargs)
@@ -142,54 +162,116 @@ class QuadEnv(gym.Env):
         low = self.core.obs_low()
         self.observation_space = gym.spaces.Box(low, -low, dtype=np.float32)
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.core.dt))}
+        self._ended = False  # terminated: step again only after reset
+        self._view = None
+        if self.render_mode is not None:
+            from ..rendering import EpisodeView
+
+            self._view = EpisodeView(self.core, 0, self.render_mode, render_size)
 
     def reset(self, *, seed: int | None = None, options: dict | None = None):
+        check_options(options, ())
         super().reset(seed=seed)
         if seed is not None or not hasattr(self, "_seeded"):
             self.core.set_rngs([self.np_random])
             self._seeded = True
         obs = self.core.restart(np.ones(1, dtype=bool))[0]
-        return obs, {"t": float(self.core.t[0])}
+        self._ended = False
+        if self._view is not None:
+            self._view.restart()
+        return obs, {"t": self.core.t[0].copy()}
 
     def step(self, action):
+        if self._ended:
+            raise ResetNeeded("the episode has ended (terminated); call reset() before step()")
         # the core's own output arrays (fresh=False), copied out below
         obs, (reward, terminated, _, info, counts, flags), _ = self.core._advance(
             action, fresh=False)
+        self._ended = bool(terminated[0])
         # The running episode summary rides along every step: the env cannot see the TimeLimit
         # around it, so whichever step ends the episode carries is_success and the metrics.
-        return (obs[0], float(reward[0]), bool(terminated[0]), False,
-                self.core.info_row(info, counts, flags, 0))
+        info = self.core.info_row(info, counts, flags, 0)
+        if self._view is not None:
+            self._view.advance(restarted=False)
+        return obs[0], float(reward[0]), self._ended, False, info
+
+    def render(self):
+        if self._view is None:
+            return None
+        return self._view.render()
+
+    def close(self):
+        if self._view is not None:
+            self._view.close()
+            self._view = None
 
 
-_STEP_MASKS = tuple("_" + k for k in STEP_KEYS)  # gymnasium's vector info masks
-_SUMMARY_MASKS = tuple("_" + k for k in SUMMARY_KEYS)
+_MASKS = tuple("_" + k for k in INFO_KEYS)  # gymnasium's vector info masks
+_MODES = {m.name.lower(): m for m in AutoresetMode} | {m.value.lower(): m for m in AutoresetMode}
+_KERNEL_MODE = {AutoresetMode.NEXT_STEP: kernels.NEXT_STEP,
+                AutoresetMode.SAME_STEP: kernels.SAME_STEP,
+                AutoresetMode.DISABLED: kernels.NO_RESET}
+
+
+def check_autoreset_mode(mode) -> AutoresetMode:
+    """An AutoresetMode from itself or its name or value, any case ("next_step", "NextStep")."""
+    if isinstance(mode, AutoresetMode):
+        return mode
+    if isinstance(mode, str) and mode.strip().lower() in _MODES:
+        return _MODES[mode.strip().lower()]
+    raise ValueError(f"autoreset_mode must be a gymnasium.vector.AutoresetMode or one of "
+                     f"{[m.name for m in AutoresetMode]}, got {mode!r}")
 
 
 class QuadVectorEnv(VectorEnv):
-    __doc__ = ("N quadrotors in one batched simulation (native gymnasium VectorEnv, same-step "
-               "autoreset, done inside the compiled step).\n\n    Sub-env i seeded `seed + i` "
-               "equals a single `QuadEnv` seeded `seed + i`. infos are dicts of arrays with "
-               "`_key` masks; a finished sub-env's last observation is in infos['final_obs'] "
-               "(object array, mask '_final_obs'), its last simulator state (17 values, "
-               "`quad_env.dynamics.layout`) in row i of the (N, 17) infos['final_state'] (for "
-               "logs and recordings) and its episode summary (is_success, metrics) in the same "
-               "step's infos. Truncated is set at the time limit even where terminated is too, "
-               "as gymnasium's TimeLimit does.\n" + ENV_DOC)
+    __doc__ = ("N quadrotors in one batched simulation (a native gymnasium VectorEnv; the step "
+               "is compiled and runs large batches on several threads).\n\n" + """
+    Sub-env i seeded `seed + i` equals a single `QuadEnv` seeded `seed + i`, step by step, in
+    every autoreset mode (`gymnasium.vector.SyncVectorEnv` of single envs is the reference):
 
-    metadata = {"autoreset_mode": AutoresetMode.SAME_STEP, "render_modes": []}
+    - `NEXT_STEP` (default, Gymnasium's): the step that ends an episode returns its last
+      observation and info; the next step resets that sub-env instead of stepping it (its
+      action is ignored; reward 0, not terminated or truncated, info: the reset's "t" only,
+      the other keys' masks False).
+    - `SAME_STEP`: a finished sub-env restarts within the step; its new first observation is in
+      the batch, the finished episode's last observation in `infos["final_obs"]` (object array)
+      and its info in `infos["final_info"]` (a dict of arrays with `_key` masks), with masks
+      `infos["_final_obs"]`, `infos["_final_info"]`; also its last simulator state (17 values,
+      `quad_env.dynamics.layout`) in row i of `infos["final_state"]` (zero elsewhere). At the
+      top level such a sub-env carries the reset's "t"; the other keys' masks are False.
+    - `DISABLED`: nothing restarts by itself; `reset(options={"reset_mask": mask})` resets
+      the sub-envs in `mask` (a bool array of shape (N,)); stepping a finished one raises.
+
+    infos are dicts of (N,) numpy arrays with `_key` masks; values where a mask is False are
+    unspecified. Truncated is set at the time limit even where terminated is too, as
+    gymnasium's TimeLimit does. `render()` returns a tuple of (H, W, 3) frames, one per
+    sub-env in `render_envs`.
+
+    Extra arguments: `num_envs`, `max_episode_steps`, `autoreset_mode` (an AutoresetMode or its
+    name), `num_threads` (default: the CPUs this process may use, `quad_env.threads`),
+    `render_mode` (None or "rgb_array"), `render_size`, `render_envs` (default (0,)).
+""" + ENV_DOC)
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": ["rgb_array"],
+                "render_fps": 50}
 
     def __init__(self, task: str = "hover", num_envs: int = 1, max_episode_steps: int | None = None,
-                 render_mode=None, **kwargs):
-        if render_mode is not None:
-            raise ValueError(f"render_mode {render_mode!r} is not supported")
-        if int(num_envs) < 1:
+                 render_mode: str | None = None, autoreset_mode=AutoresetMode.NEXT_STEP,
+                 render_size: tuple[int, int] = (640, 480), render_envs=(0,), **kwargs):
+        if isinstance(num_envs, bool) or not isinstance(num_envs, int | np.integer):
+            raise TypeError(f"num_envs must be a positive integer, got {num_envs!r}")
+        if num_envs < 1:
             raise ValueError(f"num_envs must be >= 1, got {num_envs!r}")
+        self.render_mode = check_render_mode(render_mode, self.metadata["render_modes"])
+        self.autoreset_mode = check_autoreset_mode(autoreset_mode)
         self.num_envs = int(num_envs)
         self.task_name = task
         self.kwargs = dict(kwargs)
         self.core = QuadCore(task, self.num_envs, **kwargs)
         self.max_episode_steps = max_episode_steps
-        self.core.set_time_limit(max_episode_steps, summary_every_step=False)
+        self.core.set_time_limit(max_episode_steps)
+        self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode,
+                         "render_fps": int(round(1.0 / self.core.dt))}
         lo, hi = self.core.action_bounds()
         self.single_action_space = gym.spaces.Box(np.float32(lo), np.float32(hi), (4,),
                                                   np.float32)
@@ -198,44 +280,126 @@ class QuadVectorEnv(VectorEnv):
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self._seeded = False
+        self._needs_reset = True  # step only after the first reset
+        self._resetting = np.zeros(self.num_envs, dtype=bool)  # NEXT_STEP: reset at this step
+        self._ended = np.zeros(self.num_envs, dtype=bool)  # DISABLED: waiting for reset_mask
+        self._obs = None
+        self._all = np.ones(self.num_envs, dtype=bool)
+        self._views = []
+        if self.render_mode is not None:
+            from ..rendering import EpisodeView
+
+            idx = [int(i) for i in np.atleast_1d(render_envs)]
+            bad = [i for i in idx if not 0 <= i < self.num_envs]
+            if bad or not idx:
+                raise ValueError(f"render_envs must be sub-env indices in [0, {self.num_envs}), "
+                                 f"got {render_envs!r}")
+            self._views = [EpisodeView(self.core, i, self.render_mode, render_size)
+                           for i in idx]
+
+    def _seed(self, seed, mask: np.ndarray) -> None:
+        """One Generator per sub-env in `mask`, as SyncVectorEnv seeds them (seed + i)."""
+        if isinstance(seed, bool) or not (seed is None or isinstance(seed, int | np.integer)
+                                          or isinstance(seed, list | tuple)):
+            raise TypeError(f"seed must be None, an int or a list of {self.num_envs} ints or "
+                            f"None, got {seed!r}")
+        if seed is None or isinstance(seed, int | np.integer):
+            seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
+            for s in seeds:
+                if s is not None and (isinstance(s, bool) or not isinstance(s, int | np.integer)):
+                    raise TypeError(f"seeds must be ints or None, got {s!r} in {seed!r}")
+        if all(s is None for s in seeds) and self._seeded:
+            return
+        rngs = list(self.core.rngs)
+        for i in np.flatnonzero(mask):
+            if seeds[i] is not None or not self._seeded:
+                rngs[i] = seeding.np_random(seeds[i])[0]
+        self.core.set_rngs(rngs, mask)
+        self._seeded = True
 
     def reset(self, *, seed=None, options=None):
-        if seed is not None or not self._seeded:
-            if isinstance(seed, int | np.integer) or seed is None:
-                seeds = [None if seed is None else int(seed) + i for i in range(self.num_envs)]
-            else:
-                seeds = list(seed)
-                if len(seeds) != self.num_envs:
-                    raise ValueError(f"need {self.num_envs} seeds, got {len(seeds)}")
-            self.core.set_rngs([seeding.np_random(s)[0] for s in seeds])
-            self._seeded = True
-        obs = self.core.restart(np.ones(self.num_envs, dtype=bool))
-        return obs, {"t": self.core.t.copy(), "_t": np.ones(self.num_envs, dtype=bool)}
+        options = check_options(options, ("reset_mask",))
+        mask = self._all
+        if "reset_mask" in options:
+            mask = options["reset_mask"]
+            if not isinstance(mask, np.ndarray) or mask.dtype != np.bool_:
+                raise TypeError(f"options['reset_mask'] must be a numpy bool array, got "
+                                f"{type(mask).__name__} {getattr(mask, 'dtype', '')}")
+            if mask.shape != (self.num_envs,):
+                raise ValueError(f"options['reset_mask'] must have shape ({self.num_envs},), "
+                                 f"got {mask.shape}")
+            if not mask.any():
+                raise ValueError("options['reset_mask'] must select at least one sub-env")
+            if self._needs_reset and not mask.all():
+                raise ResetNeeded("the first reset must reset every sub-env (no reset_mask)")
+        self._seed(seed, mask)
+        obs = self.core.restart(mask, None if self._obs is None else self._obs.copy())
+        self._resetting[mask] = False
+        self._ended[mask] = False
+        self._needs_reset = False
+        self._obs = obs
+        for view in self._views:
+            if mask[view.i]:
+                view.restart()
+        return obs, {"t": self.core.t, "_t": mask.copy()}
 
     def step(self, actions):
+        if self._needs_reset:
+            raise ResetNeeded("call reset() before step()")
+        mode = self.autoreset_mode
+        if mode == AutoresetMode.DISABLED and self._ended.any():
+            idx = np.flatnonzero(self._ended)
+            raise ResetNeeded(f"sub-env(s) {idx[:8].tolist()}{' ...' if len(idx) > 8 else ''} "
+                              "ended; with autoreset_mode DISABLED, reset them first: "
+                              "reset(options={'reset_mask': mask})")
         core = self.core
-        # finished sub-envs restart inside the compiled step (same-step autoreset)
-        res = core.step(actions, autoreset=True)
+        res = core.step(actions, _KERNEL_MODE[mode], resetting=self._resetting)
         obs, terminated, truncated = res.obs, res.terminated, res.truncated
         done = terminated | truncated
-        infos = core.info_dict(res)
-        infos.update(dict.fromkeys(_STEP_MASKS, np.ones(self.num_envs, dtype=bool)))
-        if done.any():
+        infos = core.info_dict(res.info, res.counts, res.flags)
+        reset_now = self._resetting
+        if mode == AutoresetMode.NEXT_STEP:
+            self._resetting = done
+            if reset_now.any():
+                infos.update(dict.fromkeys(_MASKS, ~reset_now))
+                infos["_t"] = self._all.copy()
+            else:
+                infos.update(dict.fromkeys(_MASKS, self._all.copy()))
+        elif mode == AutoresetMode.SAME_STEP and done.any():
+            final = dict(infos)
+            final.update(dict.fromkeys(_MASKS, done))
+            infos["t"] = np.where(done, core.t, infos["t"])  # the new episode's, as a reset's
+            infos.update(dict.fromkeys(_MASKS, ~done))
+            infos["_t"] = self._all.copy()
             idx = np.flatnonzero(done)
-            infos.update(core.info_dict(res, summary=True))  # zero where no episode ended
-            infos.update(dict.fromkeys(_SUMMARY_MASKS, done))
-            # gymnasium's final_obs: an object array of per-row copies (rows of final_obs[idx])
-            final = np.empty(self.num_envs, dtype=object)
-            final[idx] = _rows_of(res.final_obs[idx])
-            infos["final_obs"] = final
-            infos["_final_obs"] = done
-            # The simulator state at the end (for logging and recording, not for agents): an
-            # (N, 17) array, zero where no episode ended, as gymnasium batches array infos.
-            infos["final_state"] = res.final_state
-            infos["_final_state"] = done
-            if res.pending.any():  # their buffered draws ran out: refilled, then restarted
-                core.restart(res.pending, obs)
+            final_obs = np.empty(self.num_envs, dtype=object)
+            final_obs[idx] = _rows_of(res.final_obs[idx].copy())
+            infos["final_obs"], infos["_final_obs"] = final_obs, done
+            infos["final_info"], infos["_final_info"] = final, done
+            # the simulator state at the end (for logging and recording, not for agents)
+            infos["final_state"], infos["_final_state"] = res.final_state, done
+        else:
+            infos.update(dict.fromkeys(_MASKS, self._all.copy()))
+            if mode == AutoresetMode.DISABLED:
+                self._ended |= done
+        self._obs = obs
+        if self._views:
+            restarted = {AutoresetMode.NEXT_STEP: reset_now, AutoresetMode.SAME_STEP: done}.get(
+                mode, np.zeros_like(done))
+            for view in self._views:
+                view.advance(restarted=bool(restarted[view.i]))
         return obs, res.reward, terminated, truncated, infos
 
+    def render(self):
+        if not self._views:
+            return None
+        return tuple(view.render() for view in self._views)
+
     def close_extras(self, **kwargs):
-        pass
+        for view in self._views:
+            view.close()
+        self._views = []
