@@ -16,20 +16,29 @@ from agents import config as cfg
 from agents.training import train
 
 
-def parse(argv):
-    p = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    p.add_argument("--algo", choices=cfg.ALGOS, help="algorithm")
-    p.add_argument("--env", help="env id, e.g. quad_env/Hover-v0")
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--n-timesteps", type=int, help="total env steps (overrides the config)")
-    p.add_argument("--conf", help="YAML config (default configs/<algo>.yaml)")
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                                formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    p.add_argument("--algo", choices=cfg.ALGOS, help="algorithm (required unless --resume)")
+    p.add_argument("--env", help="env id, e.g. quad_env/Hover-v0 (required unless --resume)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the run (env, policy, SB3)")
+    p.add_argument("--n-timesteps", type=int,
+                   help="total env steps (default: the config's n_timesteps)")
+    p.add_argument("--conf", help="YAML config file (default: configs/<algo>.yaml)")
     p.add_argument("--set", nargs="*", action="extend", default=[], metavar="KEY=VALUE",
-                   help="override config keys (dotted for nested, values as YAML)")
-    p.add_argument("--run-dir", help="run folder (default runs/<algo>_<env>_s<seed>_<time>)")
-    p.add_argument("--resume", metavar="RUN_DIR", help="continue an earlier run")
-    p.add_argument("--threads", type=int, default=1, help="torch threads (default 1)")
-    p.add_argument("--save-replay-buffer", action="store_true", help="SAC: keep the buffer")
+                   help="override config keys (dotted for nested, values as YAML); repeatable")
+    p.add_argument("--run-dir", help="run folder (default: runs/<algo>_<env>_s<seed>_<time>)")
+    p.add_argument("--resume", metavar="RUN_DIR", help="continue an earlier run from its folder")
+    p.add_argument("--threads", type=int, default=1,
+                   help="torch threads (1 is fastest for small MLPs)")
+    p.add_argument("--save-replay-buffer", action="store_true",
+                   help="SAC: save the replay buffer with each checkpoint (for --resume)")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    return p
+
+
+def parse(argv):
+    p = build_parser()
     a = p.parse_args(argv)
     if a.resume is None and (a.algo is None or a.env is None):
         p.error("--algo and --env are required (or --resume RUN_DIR)")

@@ -50,7 +50,9 @@ def run_episodes(agent, env_id: str, n_episodes: int, *, profile: str = "nominal
                  vehicle: str = "ae352", log: tuple[int, ...] | bool = (), deterministic=True,
                  progress=None, **env_kwargs) -> EvalResult:
     """Run episodes seed .. seed + n - 1 side by side; `log` picks episodes to record per step
-    (True: all). `progress(k)` is called with the number of finished episodes."""
+    (True: all). `progress(k)` is called after each step with the episode-steps done since its
+    last call: one per running episode, and for an episode that ended, the rest of its time
+    limit (so that the calls add up to n_episodes x the time limit)."""
     if n_episodes < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes!r}")
     venv = make_vec(env_id, n_episodes, profile, vehicle, **env_kwargs)
@@ -63,6 +65,8 @@ def run_episodes(agent, env_id: str, n_episodes: int, *, profile: str = "nominal
     for i, lg in logs.items():
         lg.add_start(core.t[i], core.state[i], core.task.reference)
     finished = np.zeros(n_episodes, dtype=bool)
+    limit = venv.unwrapped.max_episode_steps if hasattr(venv, "unwrapped") else None
+    steps = 0
     episodes: list[dict | None] = [None] * n_episodes
     state, starts = None, np.ones(n_episodes, dtype=bool)
     while not finished.all():
@@ -85,10 +89,11 @@ def run_episodes(agent, env_id: str, n_episodes: int, *, profile: str = "nominal
             ep["seed"] = seed + int(i)
             ep["terminated"] = bool(term[i])
             episodes[i] = ep
-        if newly.any():
-            finished |= newly
-            if progress is not None:
-                progress(int(finished.sum()))
+        steps += 1
+        if progress is not None:
+            rest = max((limit or steps) - steps, 0) * int(newly.sum())
+            progress(int((~finished).sum()) + rest)
+        finished |= newly
         starts = done
     venv.close()
     return EvalResult(episodes, logs, env_id, profile, seed)

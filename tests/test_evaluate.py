@@ -186,3 +186,61 @@ def test_evaluate_is_deterministic_for_a_seed(tmp_path):
     a = (tmp_path / "a" / "results.csv").read_text()
     assert a == (tmp_path / "b" / "results.csv").read_text()
     assert [r["seed"] for r in csv.DictReader(open(tmp_path / "a" / "results.csv"))] == ["11", "12"]
+
+
+def test_nominal_is_deterministic_so_evaluate_runs_it_once(tmp_path):
+    """Every seed gives the same nominal episode (no draw changes it): evaluate.py runs one."""
+    env = gym.make(IDS[1])
+    res = run_episodes(GeometricAgent.for_env(env), IDS[1], 3, profile="nominal")
+    first = {k: v for k, v in res.episodes[0].items() if k != "seed"}
+    assert all({k: v for k, v in e.items() if k != "seed"} == first for e in res.episodes)
+    r = evaluate("--agent", "feedforward", "--env", IDS[0], "--episodes", "3", "--profile",
+                 "nominal", "perturbed", "--record", "none", "--no-plots", "--out",
+                 str(tmp_path / "ev"))
+    assert r.returncode == 0, r.stderr
+    rows = list(csv.DictReader(open(tmp_path / "ev" / "results.csv")))
+    assert [r["profile"] for r in rows].count("nominal") == 1
+    assert [r["profile"] for r in rows].count("perturbed") == 3
+    assert "| 1 (deterministic) |" in r.stdout
+
+
+def test_bad_output_and_seed_are_refused_before_any_episode(tmp_path):
+    f = tmp_path / "a_file"
+    f.write_text("x")
+    r = evaluate("--out", str(f))
+    assert r.returncode == 2 and "is an existing file" in r.stderr and "results" not in r.stdout
+    r = evaluate("--seed", "-1")
+    assert r.returncode == 2 and "--seed must be >= 0" in r.stderr
+    r = evaluate("--help")
+    assert r.returncode == 0 and "(default: 10)" in r.stdout
+
+
+def test_every_flag_of_both_scripts_has_help():
+    sys.path.insert(0, str(ROOT))
+    import evaluate as ev
+    import train as tr
+
+    for parser in (ev.build_parser(), tr.build_parser()):
+        for action in parser._actions:
+            assert action.help and len(action.help) > 8, (parser.prog, action.dest)
+
+
+def test_ctrl_c_keeps_the_groups_that_finished(tmp_path):
+    import signal
+    import time
+
+    out = tmp_path / "ev"
+    proc = subprocess.Popen([sys.executable, str(ROOT / "evaluate.py"), "--no-progress",
+                             "--agent", "feedback", "feedforward", "--profile", "perturbed",
+                             "--episodes", "2", "--record", "none", "--no-plots", "--out",
+                             str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True)
+    deadline = time.time() + 300
+    while not (out / "results.json").is_file() and time.time() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 130, stderr
+    data = json.loads((out / "results.json").read_text())
+    assert data["meta"]["status"] == "interrupted"
+    assert 2 <= len(data["episodes"]) < 12 and "interrupted:" in stderr

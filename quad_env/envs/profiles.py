@@ -46,6 +46,13 @@ class Profile:
         return any((self.mass, self.inertia, self.k_thrust, self.k_moment, self.motor_tau))
 
     @property
+    def is_deterministic(self) -> bool:
+        """No random draw changes an episode (no noise, mismatch, wind or start offsets): every
+        seed gives the same episode (with the default start time)."""
+        return not (self.randomizes_params or self.per_step_noise or self.wind_mean_n
+                    or self.start_spread)
+
+    @property
     def per_step_noise(self) -> bool:
         return any((self.gust_std_n, self.obs_noise_pos, self.obs_noise_vel, self.obs_noise_rate,
                     self.actuator_noise))
