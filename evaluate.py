@@ -33,7 +33,7 @@ from quad_env.envs.profiles import PROFILES
 from quad_env.recording import write_rrd
 
 DEFAULT_AGENTS = ("ppo", "sac", "feedforward", "feedback")
-RRD_BYTES_PER_STEP = 1400  # a recording's size per episode step, measured (warning only)
+RRD_BYTES_PER_STEP = 600  # a recording per episode step: 600 bytes on average in the main job
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -79,9 +79,10 @@ ENV_DOC = """
     `max_episode_steps` to `gymnasium.make` to change it (also when changing `control_hz`).
     Every step's info carries the running episode summary, `info["is_success"]` (success if
     the episode ended now) and pos_rmse, max_pos_err, max_heading_err_deg, energy_wh,
-    battery_fraction, has_touchdown, touchdown_speed_final, episode_return, episode_steps: read
-    it at the
-    step that ends the episode (the vector env adds them only for the finished sub-envs).
+    battery_fraction, has_touchdown, touchdown_speed_final, episode_return, episode_steps (numpy
+    scalars): read it at the step that ends the episode. Stepping after `terminated` raises
+    `gymnasium.error.ResetNeeded`. `reset(seed, options)` takes no options (the vector env:
+    `reset_mask`); an unknown key raises ValueError.
 
     ## Arguments
     | argument | default | meaning |
@@ -95,27 +96,24 @@ ENV_DOC = """
     | action_type | "normalized" | or "rotor_speed" (rad/s) |
     | start_spread | profile's | scale of the random start offsets |
     | random_start_time | False | start at a random time of the reference |
+    | render_mode | None | "rgb_array" (frames, `quad_env.rendering`) or "human" (live rerun viewer) |
+    | render_size | (640, 480) | frame width and height [pixels] |
 
     ## Version History
-    - v0: initial release. Changed before the first Maneuver policy that succeeds: the landing
-      bonus counted from the touchdown time itself, which paid for landing early (it now counts
-      from the reference's touchdown and fades out for earlier touchdowns), and its
-      quality was exp(-max(v_td - 0.01, 0) / 0.05). Random start times lie on the control
-      grid; the effort term uses the clipped action. The default `substeps` went from 2 to 1:
-      measured with the feedback baseline, one RK4 step per 20 ms stays within 1.5e-7 m of 8
-      substeps over a whole nominal Maneuver (2 substeps: 9e-9 m), and the second substep
-      cost a third of the env step (the shipped policies, trained with 2, were re-evaluated).
-      The Maneuver reference's landing flare went from 4 mm/s (from 2 cm) to 1 mm/s (from
-      1 cm), so the reference touches down at 37 s instead of 32 s: the touchdown happens when
-      the height first reaches zero, more often during a downward fluctuation of the vertical
-      speed, so a slower mean descent leaves more touchdowns within 1 cm/s (measured with the
-      feedback baseline in `perturbed`, 150 episodes: 55 % -> 74 %; the Maneuver policies
-      were retrained). The dynamics moved to SIMD lanes with strict IEEE arithmetic
-      (2026-12-17): trajectories changed in the last bits only (the main job's table moved by
-      one printed digit, an energy of 0.614 -> 0.615 Wh). The yaw error's atan2 became the
-      package's own (within one unit in the last place of libm's) and the action map one line
-      through hover speed per sign, w_h + a s with s = w_h or omega_max - w_h (2026-12-18):
-      last bits again; the main job's table did not move.
+    - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):
+      - the Maneuver's landing bonus counts from the reference's touchdown and fades out for
+        earlier touchdowns; its quality is exp(-max(v_td - v_ok, 0) / v_max) exp(-d_pad / 0.2)
+      - random start times lie on the control grid; the effort term uses the clipped action
+      - default `substeps` 2 -> 1 (within 1.5e-7 m of 8 substeps over a nominal Maneuver)
+      - the Maneuver reference's landing flare 4 mm/s from 2 cm -> 1 mm/s from 1 cm (touchdown
+        at 37 s instead of 32 s)
+      - dynamics in SIMD lanes, strict arithmetic; our own atan2; the action map w_h + a s:
+        trajectories changed in the last bits
+      - strict arithmetic in the env step too (last bits); `render_mode` "rgb_array" and
+        "human"; info values are numpy scalars; stepping after termination raises ResetNeeded;
+        `reset(options=...)` rejects unknown keys
+      - vector env: autoreset modes (default NEXT_STEP, was same-step only), the episode
+        summary in every step's info, `final_info` as SyncVectorEnv, `num_threads`
 """
 
 
