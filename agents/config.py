@@ -45,6 +45,15 @@ POLICY_KEYS = ("net_arch", "activation_fn", "log_std_init", "ortho_init", "squas
                "use_expln", "full_std", "share_features_extractor", "n_critics",
                "optimizer_kwargs", "normalize_images")
 REQUIRED = ("n_envs", "n_timesteps", "policy")
+# ranges of the SB3 hyperparameters a config sets most: (low, high, low excluded); the type of
+# every hyperparameter is that of its default in the SB3 class (a float also takes an int)
+RANGES = {"learning_rate": (0.0, None, True), "gamma": (0.0, 1.0, False),
+          "gae_lambda": (0.0, 1.0, False), "clip_range": (0.0, None, True),
+          "ent_coef": (0.0, None, False), "vf_coef": (0.0, None, False),
+          "max_grad_norm": (0.0, None, True), "batch_size": (1, None, False),
+          "n_steps": (1, None, False), "n_epochs": (1, None, False), "tau": (0.0, 1.0, True),
+          "buffer_size": (1, None, False), "learning_starts": (0, None, False),
+          "gradient_steps": (-1, None, False), "target_kl": (0.0, None, True)}
 DEFAULT_CONF_DIR = Path(__file__).resolve().parent.parent / "configs"
 
 
@@ -108,9 +117,7 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
         if key in BLOCK_KEYS:
             _check_type(value, BLOCK_KEYS[key][0], key, where)
         elif key in hyper:
-            if isinstance(value, dict | list) and key not in ("train_freq",):
-                raise ConfigError(f"{where}: hyperparameter {key!r} must be a plain value, got "
-                                  f"{value!r}")
+            block[key] = _check_hyperparameter(algo, key, value, where)
         else:
             raise ConfigError(f"{where}: unknown key {key!r} for {env_id!r}; expected one of "
                               f"{sorted(BLOCK_KEYS)} or a {algo.upper()} hyperparameter "
@@ -146,6 +153,38 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
         raise ConfigError(f"{where}: policy_kwargs.activation_fn must be one of "
                           f"{list(ACTIVATIONS)}, got {act!r}")
     return block
+
+
+def _check_hyperparameter(algo: str, key: str, value, where: str):
+    """One hyperparameter checked, its type (that of the SB3 default) and range (RANGES);
+    returns it (an integral float as an int where an int is expected)."""
+    if key == "train_freq":  # an int, or [n, "step" | "episode"]
+        ok = (isinstance(value, int) and not isinstance(value, bool) and value >= 1) or (
+            isinstance(value, list) and len(value) == 2 and isinstance(value[0], int)
+            and value[0] >= 1 and value[1] in ("step", "episode"))
+        if not ok:
+            raise ConfigError(f"{where}: key 'train_freq' must be an int >= 1 or [n, 'step' | "
+                              f"'episode'], got {value!r}")
+        return value
+    if isinstance(value, dict | list):
+        raise ConfigError(f"{where}: hyperparameter {key!r} must be a plain value, got "
+                          f"{value!r}")
+    default = inspect.signature(algo_class(algo).__init__).parameters[key].default
+    # a str default ("auto") also takes a number (SAC's ent_coef, target_entropy)
+    kinds = {bool: (bool,), int: (int,), float: (int, float), str: (str, int, float)}
+    want = kinds.get(type(default))
+    if key in RANGES and want is None:
+        want = (int,) if isinstance(RANGES[key][0], int) else (int, float)
+    if want == (int,) and isinstance(value, float) and value.is_integer():
+        value = int(value)  # YAML's 1e6 is a float
+    if want is not None and value is not None:
+        _check_type(value, want, key, where)
+    if key in RANGES and isinstance(value, int | float) and not isinstance(value, bool):
+        low, high, open_low = RANGES[key]
+        if value < low or (open_low and value == low) or (high is not None and value > high):
+            rng = f"{'(' if open_low else '['}{low}, {'inf)' if high is None else f'{high}]'}"
+            raise ConfigError(f"{where}: key {key!r} must be in {rng}, got {value!r}")
+    return value
 
 
 def _check_pretrain(spec: dict | None, where: str) -> None:

@@ -96,6 +96,10 @@ class LearnedAgent:
             raise AgentLoadError(f"{model_path} could not be loaded: {'; '.join(errors)}")
         norm_path = model_path.parent / NORM
         obs_norm = None
+        if (conf.get("config") or {}).get("normalize") and not norm_path.is_file():
+            raise AgentLoadError(f"{model_path} was trained on normalised observations but "
+                                 f"{norm_path} is missing: without its statistics the policy "
+                                 f"sees other inputs than it was trained on")
         if norm_path.is_file():
             try:
                 with open(norm_path, "rb") as f:

@@ -22,6 +22,7 @@ import shlex
 import subprocess
 import sys
 import time
+import zipfile
 from pathlib import Path
 
 import numpy as np
@@ -69,7 +70,7 @@ def make_env(env_id: str, block: dict, seed: int):
         kwargs["max_episode_steps"] = block["max_episode_steps"]
     try:
         venv = SB3VecEnv.make(env_id, block["n_envs"], **kwargs)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, MemoryError) as exc:
         raise cfg.ConfigError(f"env_kwargs {kwargs} not accepted by {env_id}: {exc}") from exc
     venv.seed(seed)
     k = block.get("frame_stack", 1)
@@ -114,67 +115,101 @@ def _write_meta(run_dir: Path, meta: dict) -> None:
     tmp.replace(run_dir / META)
 
 
+def _read_run(run_dir: Path) -> tuple[dict, dict]:
+    """config.yaml and meta.json of a run folder to resume, with clear errors."""
+    if not (run_dir / CONFIG).is_file() or not (run_dir / MODEL).is_file():
+        raise FileNotFoundError(f"--resume {str(run_dir)!r}: not a run folder with {CONFIG} "
+                                f"and {MODEL}")
+    try:
+        saved = yaml.safe_load((run_dir / CONFIG).read_text())
+        algo, env_id, seed, block = (saved["algo"], saved["env_id"], saved["seed"],
+                                     saved["config"])
+    except (yaml.YAMLError, KeyError, TypeError) as exc:
+        raise cfg.ConfigError(f"--resume: {run_dir / CONFIG} is corrupt or not a run's config "
+                              f"({type(exc).__name__}: {exc})") from exc
+    try:
+        meta = json.loads((run_dir / META).read_text())
+        meta["commands"]
+    except (OSError, ValueError, KeyError, TypeError) as exc:
+        raise cfg.ConfigError(f"--resume: {run_dir / META} is missing or corrupt "
+                              f"({type(exc).__name__}: {exc})") from exc
+    if not zipfile.is_zipfile(run_dir / MODEL):
+        raise cfg.ConfigError(f"--resume: {run_dir / MODEL} is not a valid SB3 model (not a zip)")
+    if block.get("normalize") and not (run_dir / NORM).is_file():
+        raise cfg.ConfigError(f"--resume: the run normalises observations but {run_dir / NORM} "
+                              f"is missing; without its statistics the policy would see other "
+                              f"inputs than it was trained on")
+    return {"algo": algo, "env_id": env_id, "seed": seed, "block": block}, meta
+
+
 def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
           n_timesteps: int | None = None, conf: str | None = None,
           overrides: dict | None = None, run_dir: str | Path | None = None,
           resume: str | Path | None = None, threads: int = 1, progress: bool = True,
           save_replay_buffer: bool = False, argv: list[str] | None = None) -> Path:
-    """Train (or resume) one run; returns the run folder. Ctrl-C saves and re-raises."""
+    """Train (or resume) one run; returns the run folder. Ctrl-C saves and re-raises; any
+    failure marks meta.json `failed` with the reason."""
     import torch
 
     torch.set_num_threads(int(threads))  # small MLPs: 1 thread is fastest (38 s vs 1 s measured)
     command = shlex.join(argv if argv is not None else sys.argv)
+    if n_timesteps is not None and n_timesteps < 1:
+        raise cfg.ConfigError(f"--n-timesteps must be >= 1, got {n_timesteps}")
     if resume is not None:
         run_dir = Path(resume)
-        if not (run_dir / CONFIG).is_file() or not (run_dir / MODEL).is_file():
-            raise FileNotFoundError(f"--resume {str(run_dir)!r}: not a run folder with {CONFIG} "
-                                    f"and {MODEL}")
-        saved = yaml.safe_load((run_dir / CONFIG).read_text())
-        algo, env_id, seed = saved["algo"], saved["env_id"], saved["seed"]
-        block = saved["config"]
-        if n_timesteps is not None:
+        saved, meta = _read_run(run_dir)
+        algo, env_id, seed, block = saved["algo"], saved["env_id"], saved["seed"], saved["block"]
+        if n_timesteps is not None:  # the new target, kept for the next resume
             block["n_timesteps"] = int(n_timesteps)
-        meta = json.loads((run_dir / META).read_text())
+            conf_data = yaml.safe_load((run_dir / CONFIG).read_text())
+            conf_data["config"]["n_timesteps"] = int(n_timesteps)
+            (run_dir / CONFIG).write_text(yaml.safe_dump(conf_data, sort_keys=False))
         save_replay_buffer = save_replay_buffer or meta.get("save_replay_buffer", False)
     else:
         if algo is None or env_id is None:
             raise ValueError("algo and env_id are required unless resuming")
         block = cfg.load(algo, env_id, conf, overrides)
         if n_timesteps is not None:
-            if n_timesteps < 1:
-                raise cfg.ConfigError(f"--n-timesteps must be >= 1, got {n_timesteps}")
             block["n_timesteps"] = int(n_timesteps)
         run_dir = Path(run_dir) if run_dir is not None else default_run_dir(algo, env_id, seed)
         if (run_dir / MODEL).exists():
             raise FileExistsError(f"{run_dir} already holds a run; use --resume {run_dir} or "
                                   f"another --run-dir")
         run_dir.mkdir(parents=True, exist_ok=True)
+        conf_name = Path(conf).name if conf is not None else None
         (run_dir / CONFIG).write_text(yaml.safe_dump(
-            {"algo": algo, "env_id": env_id, "seed": seed, "conf_file": str(
-                conf or cfg.default_conf(algo)), "overrides": overrides or {}, "config": block},
-            sort_keys=False))
+            {"algo": algo, "env_id": env_id, "seed": seed,
+             "conf_file": conf_name or f"configs/{algo}.yaml", "overrides": overrides or {},
+             "config": block}, sort_keys=False))
         meta = {"algo": algo, "env_id": env_id, "seed": seed, "commands": [],
                 "git_commit": git_commit(), "versions": versions(), "wall_clock_s": 0.0,
                 "timesteps": 0, "save_replay_buffer": save_replay_buffer, "torch_threads": threads}
     meta["commands"].append(command)
     meta["status"] = "running"
+    meta.pop("reason", None)
     _write_meta(run_dir, meta)
 
-    env = make_env(env_id, block, seed)
-    klass = cfg.algo_class(algo)
-    if resume is not None:
-        from stable_baselines3.common.vec_env import VecNormalize
+    total = block["n_timesteps"]
+    model, env, evaluator, t0, steps0 = None, None, None, time.time(), 0
+    status, reason = "failed", None
+    try:
+        env = make_env(env_id, block, seed)
+        klass = cfg.algo_class(algo)
+        if resume is not None:
+            from stable_baselines3.common.vec_env import VecNormalize
 
-        if isinstance(env, VecNormalize) and (run_dir / NORM).is_file():
-            env = VecNormalize.load(str(run_dir / NORM), env.venv)
-        model = klass.load(run_dir / MODEL, env=env, device="cpu")
-        if (run_dir / "replay_buffer.pkl").is_file() and hasattr(model, "load_replay_buffer"):
-            model.load_replay_buffer(run_dir / "replay_buffer.pkl")
-    else:
-        model = klass(block["policy"], env, seed=seed, device="cpu", verbose=0,
-                      tensorboard_log=str(run_dir / "tb"),
-                      policy_kwargs=build_policy_kwargs(block), **hyperparameters(algo, block))
-        if block.get("pretrain"):
+            if isinstance(env, VecNormalize) and (run_dir / NORM).is_file():
+                env = VecNormalize.load(str(run_dir / NORM), env.venv)
+            model = klass.load(run_dir / MODEL, env=env, device="cpu")
+            if (run_dir / "replay_buffer.pkl").is_file() and hasattr(model, "load_replay_buffer"):
+                model.load_replay_buffer(run_dir / "replay_buffer.pkl")
+        else:
+            model = klass(block["policy"], env, seed=seed, device="cpu", verbose=0,
+                          tensorboard_log=str(run_dir / "tb"),
+                          policy_kwargs=build_policy_kwargs(block),
+                          **hyperparameters(algo, block))
+        steps0 = model.num_timesteps
+        if block.get("pretrain") and "pretrain" not in meta:  # (again if it was interrupted)
             from .pretrain import warm_start
 
             meta["pretrain"] = warm_start(model, env, env_id, block["pretrain"], seed,
@@ -182,45 +217,54 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
                                           block.get("max_episode_steps"),
                                           frame_stack=block.get("frame_stack", 1))
             _write_meta(run_dir, meta)
-    total = block["n_timesteps"]
-    remaining = total - model.num_timesteps
-    ev = block.get("eval", {})
-    evaluator = None
-    callbacks = []
-    if ev.get("n_episodes", 0) > 0:
-        evaluator = SuccessEval(env_id, run_dir, ev.get("freq", max(total // 10, 1)),
-                                ev["n_episodes"], ev.get("profiles", ["nominal"]),
-                                block.get("env_kwargs", {}),
-                                at_start=resume is None and bool(block.get("pretrain")),
-                                frame_stack=block.get("frame_stack", 1))
-        callbacks.append(evaluator)
-    callbacks.append(Checkpoint(run_dir, block.get("checkpoint_freq", max(total // 10, 1)),
-                                save_replay_buffer))
-    callbacks.append(Progress(total, evaluator, progress))
-    t0, steps0 = time.time(), model.num_timesteps
-    status = "failed"  # until learn returns
-    try:
-        if remaining > 0:
-            model.learn(remaining, callback=callbacks, reset_num_timesteps=resume is None,
-                        tb_log_name="tb", progress_bar=False)
+        remaining = total - model.num_timesteps
+        if remaining <= 0:
+            print(f"{run_dir} already has {model.num_timesteps} steps (its target is {total}); "
+                  f"pass --n-timesteps with a larger total to train on", file=sys.stderr)
+            status = "done"
+            return run_dir
+        ev = block.get("eval", {})
+        callbacks = []
+        if ev.get("n_episodes", 0) > 0:
+            evaluator = SuccessEval(env_id, run_dir, ev.get("freq", max(total // 10, 1)),
+                                    ev["n_episodes"], ev.get("profiles", ["nominal"]),
+                                    block.get("env_kwargs", {}),
+                                    at_start=steps0 == 0 and bool(block.get("pretrain")),
+                                    frame_stack=block.get("frame_stack", 1))
+            callbacks.append(evaluator)
+        callbacks.append(Checkpoint(run_dir, block.get("checkpoint_freq", max(total // 10, 1)),
+                                    save_replay_buffer))
+        callbacks.append(Progress(total, evaluator, progress))
+        t0 = time.time()
+        model.learn(remaining, callback=callbacks, reset_num_timesteps=steps0 == 0,
+                    tb_log_name="tb", progress_bar=False)
         if evaluator is not None:
             evaluator.evaluate()  # the final policy competes for best/ too
         status = "done"
     except KeyboardInterrupt:
-        status = "interrupted"
+        status, reason = "interrupted", "KeyboardInterrupt (Ctrl-C)"
+        raise
+    except BaseException as exc:
+        reason = f"{type(exc).__name__}: {exc}"
         raise
     finally:
-        save_run_state(model, run_dir, save_replay_buffer)
-        wall = time.time() - t0
-        meta["wall_clock_s"] = round(meta["wall_clock_s"] + wall, 1)
-        meta["timesteps"] = int(model.num_timesteps)
-        meta["steps_per_s_last_part"] = round((model.num_timesteps - steps0) / max(wall, 1e-9))
+        if model is not None:
+            save_run_state(model, run_dir, save_replay_buffer)
+            meta["timesteps"] = int(model.num_timesteps)
+            wall = time.time() - t0
+            meta["wall_clock_s"] = round(meta["wall_clock_s"] + wall, 1)
+            meta["steps_per_s_last_part"] = round((model.num_timesteps - steps0) / max(wall, 1e-9))
         meta["status"] = status
+        if reason is not None:
+            meta["reason"] = reason
         if evaluator is not None and np.isfinite(evaluator.best[0]):
             meta["best_eval"] = {"success": evaluator.best[0], "return": evaluator.best[1]}
         _write_meta(run_dir, meta)
-        env.close()
+        if env is not None:
+            env.close()
         if status == "interrupted":
-            print(f"\ninterrupted at {model.num_timesteps} steps; saved to {run_dir}\n"
-                  f"resume with: python train.py --resume {run_dir}", file=sys.stderr)
+            steps = model.num_timesteps if model is not None else 0
+            print(f"\ninterrupted at {steps} steps; saved to {run_dir}\n"
+                  f"resume with: python train.py --resume {run_dir} --n-timesteps {total}",
+                  file=sys.stderr)
     return run_dir

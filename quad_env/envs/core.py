@@ -14,6 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import compilation, dynamics, threads, vehicles
+from . import arguments
 from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
 from ..dynamics.layout import L_DECAY, L_PARAM, LANES, PARAM_DIM
@@ -46,6 +47,7 @@ NOISE_DIM = 16
 # drawn in blocks of RESET_BLOCK resets per vehicle (one Generator call per block, not per reset)
 RESET_DRAWS = 22
 RESET_BLOCK = 16
+MAX_START_SPREAD = 10.0  # start offsets up to 10x the task's (tilts of +/-100 deg)
 
 _ROW_KEYS = FLOAT_KEYS + INT_KEYS + BOOL_KEYS  # `info_row`
 
@@ -90,21 +92,33 @@ class QuadCore:
                 raise ValueError(f"unknown task {task!r}; expected one of {sorted(TASKS)}")
             task = TASKS[task]()
         self.task = task
-        self.n = n = int(n)
+        self.n = n = arguments.number("num_envs", n, low=1, integer=True)
         self.params = vehicles.get(vehicle)
         prof = resolve(profile, profile_overrides)
         self.profile: Profile = prof
-        if not (np.isfinite(control_hz) and control_hz > 0):
-            raise ValueError(f"control_hz must be a positive frequency [Hz], got {control_hz!r}")
+        control_hz = arguments.number("control_hz", control_hz, low=0.0, low_open=True)
         if action_type not in ("normalized", "rotor_speed"):
             raise ValueError(f"action_type must be 'normalized' or 'rotor_speed', got "
                              f"{action_type!r}")
         self.action_type = action_type
-        self.dt = 1.0 / float(control_hz)
+        self.dt = 1.0 / control_hz
+        substeps = arguments.number("substeps", substeps, low=1, integer=True)
         integ = dynamics.check_integration(self.dt, substeps, integrator)
-        self.start_spread = prof.start_spread if start_spread is None else start_spread
-        if not (np.isfinite(self.start_spread) and self.start_spread >= 0):
-            raise ValueError(f"start_spread must be >= 0, got {start_spread!r}")
+        arguments.flag("random_start_time", random_start_time)
+        self.start_spread = (prof.start_spread if start_spread is None
+                             else arguments.number("start_spread", start_spread, low=0.0,
+                                                   high=MAX_START_SPREAD))
+        span = task.reference.start_span if random_start_time else 0.0
+        table_rows = (span + 2 * task.duration_s) / self.dt + 1
+        noise_rows = NOISE_BLOCK if prof.per_step_noise else 1
+        arguments.check_fits(
+            f"{task.name} with num_envs={n}, control_hz={control_hz:g}, profile {profile!r}",
+            # the table, and the reference sampler's arrays while it is filled (~20 per row)
+            8 * ((1 + len(task.preview_s)) * REF_DIM * table_rows + 40 * table_rows
+                 + n * (noise_rows * NOISE_DIM + RESET_BLOCK * RESET_DRAWS + ENV_LANE_ROWS
+                        + VB_DIM + 4 * dynamics.STATE_DIM + 4 * (prof.action_delay_steps + 1)
+                        + 3 * (self.obs_low().size + INFO_DIM + COUNT_DIM + FLAG_DIM))
+                 + n * 2000 / 8))  # a Generator per vehicle
         self.w_hover = self.params.hover_rotor_speed
         self.w_max = self.params.omega_max
         self._obs_lo = self.obs_low().astype(np.float64)
@@ -141,11 +155,11 @@ class QuadCore:
         self.rc = rc
         self.state = np.zeros((n, dynamics.STATE_DIM))
         self.vb = np.zeros((n, VB_DIM))
-        self.rngs: list[np.random.Generator] = [np.random.default_rng(i) for i in range(n)]
+        self.rngs: list[np.random.Generator] = []  # one per vehicle: `set_rngs` (reset)
         self.delay = np.zeros((prof.action_delay_steps + 1, n, 4))
         # the compiled step's scratch: one lane buffer per LANES vehicles (`kernels.step`)
         self._lanes = np.zeros((-(-n // LANES), ENV_LANE_ROWS * LANES))
-        self.noise = np.zeros((n, NOISE_BLOCK, NOISE_DIM))
+        self.noise = np.zeros((n, noise_rows, NOISE_DIM))  # one unused row without noise
         self.draws = np.zeros((n, RESET_BLOCK, RESET_DRAWS))
         # next row of each vehicle's noise block and of its reset-draw block (views of one
         # array: one argument of the compiled step)
@@ -165,7 +179,6 @@ class QuadCore:
         self._pending = np.zeros(n, dtype=bool)
         ends = task.reference.sample(getattr(task.reference, "starts", np.zeros(1)))
         self._ends = self._rows(ends)
-        span = task.reference.start_span if random_start_time else 0.0
         rc[RC_SPAN_STEPS] = span / self.dt  # start rows: floor(uniform draw * this)
         # No vehicle's reference index exceeds this (start rows are below the span).
         self._k_hi = int(np.ceil(rc[RC_SPAN_STEPS]))
@@ -343,6 +356,8 @@ class QuadCore:
         for the vehicles in `mask` whose block has no row left. The Generator writes into the
         block itself (`out=`: the same numbers as drawing a new array, without the copy; 4096
         blocks of noise took 290 to 330 ms rather than 300 to 590 here)."""
+        if not self.rngs:  # never seeded (the envs seed at their first reset)
+            self.set_rngs([np.random.default_rng(i) for i in range(self.n)])
         empty = mask & (cursor >= blocks.shape[1])
         if empty.any():
             for i in np.flatnonzero(empty):
@@ -408,8 +423,10 @@ class QuadCore:
             self._refill(resetting)  # as a reset draws them: reset draws, then noise
         if self._noisy:
             self._refill_blocks(self.noise, self.noise_idx, self._everyone, "standard_normal")
-        self._k_hi += 1
-        self._ensure_table(self._k_hi)
+        self._k_hi += 1  # an upper bound of the reference rows this step reads
+        if self._k_hi >= self.ref.shape[1]:  # recount: episodes that restarted need fewer
+            self._k_hi = int(self.vb[:, V_K].max()) + 1
+            self._ensure_table(self._k_hi)
         obs = np.empty((self.n, self.obs_dim), np.float32)
         outs = self._new_outputs() if fresh else self._outs
         # in SAME_STEP mode, a fresh final state (N, 17), filled in the compiled step

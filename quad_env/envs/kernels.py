@@ -207,7 +207,8 @@ def _command(x, ec):
         # (a policy's actions change sign at random around hover; branches mispredict)
         return w_h + x * (w_h if x < 0.0 else w_max - w_h), x
     c = min(max(x, 0.0), w_max)
-    return c, c / w_max * 2.0 - 1.0
+    d = c - w_h  # the deviation in the normalized action's units, as the docstring states
+    return c, d / (w_h if d < 0.0 else w_max - w_h)
 
 
 @inline
@@ -271,6 +272,8 @@ def _evaluate_one(i, j, W, state, vb, noise, noise_idx, ref, ends, tc, ec, obs_l
         finite &= math.isfinite(s[r])
     for r in range(4):
         finite &= math.isfinite(w[r])
+    # a quaternion that over- or underflowed is normalised to zeros: no attitude left
+    finite &= s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9] > 0.5
     if not finite:
         s = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
         w = (0.0, 0.0, 0.0, 0.0)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 from dataclasses import dataclass
 
 
@@ -67,22 +68,52 @@ PROFILES = {
 }
 
 
+# relative mismatch: a factor drawn in [1 - x, 1 + x] must stay positive
+RELATIVE = ("mass", "inertia", "k_thrust", "k_moment", "motor_tau")
+MAX_DELAY_STEPS = 1000
+
+
+def _check_field(name: str, value, kind: type):
+    """One Profile field checked: its type, finite and >= 0, and the field's own range."""
+    where = f"profile field {name}"
+    if kind is bool:
+        if not isinstance(value, bool):
+            raise TypeError(f"{where} must be True or False, got {value!r}")
+        return value
+    integer = kind is int
+    if isinstance(value, bool) or not isinstance(value, (int,) if integer else (int, float)):
+        raise TypeError(f"{where} must be {'an integer' if integer else 'a number'}, got "
+                        f"{value!r} ({type(value).__name__})")
+    if not math.isfinite(value) or value < 0:
+        raise ValueError(f"{where} must be finite and >= 0, got {value!r}")
+    if name in RELATIVE and value >= 1.0:
+        raise ValueError(f"{where} is a relative mismatch (factors in [1 - x, 1 + x]) and must "
+                         f"be < 1, got {value!r}")
+    if name == "gust_tau_s" and value <= 0:
+        raise ValueError(f"{where} is a correlation time [s] and must be > 0, got {value!r}")
+    if name == "action_delay_steps" and value > MAX_DELAY_STEPS:
+        raise ValueError(f"{where} must be <= {MAX_DELAY_STEPS}, got {value!r}")
+    return value
+
+
 def resolve(profile: str | Profile, overrides: dict | None = None) -> Profile:
-    """A profile by name (or as given) with some fields overridden."""
+    """A profile by name (or as given) with some fields overridden, every field checked."""
     if isinstance(profile, str):
         if profile not in PROFILES:
             raise ValueError(f"unknown profile {profile!r}; expected one of {sorted(PROFILES)}")
         profile = PROFILES[profile]
     if not isinstance(profile, Profile):
         raise TypeError(f"profile must be a name or a Profile, got {type(profile).__name__}")
+    if overrides is not None and not isinstance(overrides, dict):
+        raise TypeError(f"profile_overrides must be a dict of Profile fields, got "
+                        f"{type(overrides).__name__}")
+    fields = {f.name: f for f in dataclasses.fields(Profile)}
     if overrides:
-        fields = {f.name for f in dataclasses.fields(Profile)}
-        bad = sorted(set(overrides) - fields)
+        bad = sorted(set(overrides) - set(fields), key=str)
         if bad:
             raise ValueError(f"unknown profile field(s) {bad}; expected some of {sorted(fields)}")
         profile = dataclasses.replace(profile, **overrides)
-    for f in dataclasses.fields(profile):
-        v = getattr(profile, f.name)
-        if isinstance(v, (int, float)) and not isinstance(v, bool) and v < 0:
-            raise ValueError(f"profile field {f.name} must be >= 0, got {v!r}")
+    kinds = {"bool": bool, "int": int, "float": float}
+    for name, f in fields.items():
+        _check_field(name, getattr(profile, name), kinds[f.type])
     return profile

@@ -94,10 +94,16 @@ ENV_DOC = """
     | substeps | 1 | RK4 substeps per control step (see the version history) |
     | integrator | "rk4" | "rk4", "report" or "euler" |
     | action_type | "normalized" | or "rotor_speed" (rad/s) |
-    | start_spread | profile's | scale of the random start offsets |
+    | start_spread | profile's | scale of the random start offsets, 0 to 10 |
     | random_start_time | False | start at a random time of the reference |
     | render_mode | None | "rgb_array" (frames, `quad_env.rendering`) or "human" (live rerun viewer) |
     | render_size | (640, 480) | frame width and height [pixels] |
+
+    ## Contracts
+    Every argument, action and profile override works (equal to its clipped or converted
+    equivalent) or raises ValueError/TypeError naming it before any state changes; buffers that
+    would not fit raise MemoryError at once; memory is bounded by N and the episode length; the
+    same seed gives the same bits on every path (fresh or cached compile, any N or thread count).
 
     ## Version History
     - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):
@@ -182,6 +188,8 @@ class QuadEnv(gym.Env):
     def step(self, action):
         if self._ended:
             raise ResetNeeded("the episode has ended (terminated); call reset() before step()")
+        if np.shape(action) != (4,):
+            raise ValueError(f"action must have shape (4,), got {np.shape(action)}")
         # the core's own output arrays (fresh=False), copied out below
         obs, (reward, terminated, _, info, counts, flags), _ = self.core._advance(
             action, fresh=False)
@@ -312,7 +320,7 @@ class QuadVectorEnv(VectorEnv):
                     raise TypeError(f"seeds must be ints or None, got {s!r} in {seed!r}")
         if all(s is None for s in seeds) and self._seeded:
             return
-        rngs = list(self.core.rngs)
+        rngs = list(self.core.rngs) or [None] * self.num_envs
         for i in np.flatnonzero(mask):
             if seeds[i] is not None or not self._seeded:
                 rngs[i] = seeding.np_random(seeds[i])[0]
