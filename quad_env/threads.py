@@ -9,14 +9,16 @@ core taken by another process, every step waited for the paused thread, 14x to 4
 `docs/speed.md`.) The compiled loops release the GIL and claim blocks without it.
 
 Default thread count (`default_threads`): the environment variable `QUAD_ENV_THREADS` if set,
-else the CPUs this process may use: its CPU affinity, capped by a cgroup CPU quota
-(containers, CI runners, a Ray trial's CPUs given by affinity).
+else the CPUs this process may use: its CPU affinity, capped by a cgroup CPU quota (containers,
+CI runners) and by the CPUs Ray assigned to the task or actor it runs in. Training keeps torch
+on one thread (small MLPs): the learner and the env step take turns, never run together.
 """
 
 from __future__ import annotations
 
 import math
 import os
+import sys
 import threading
 from collections.abc import Callable
 
@@ -29,15 +31,32 @@ ENV_VAR = "QUAD_ENV_THREADS"
 
 
 def available_cpus() -> int:
-    """CPUs this process may run on: its affinity mask, capped by a cgroup v2/v1 CPU quota."""
+    """CPUs this process may run on: its affinity mask, capped by a cgroup v2/v1 CPU quota and,
+    inside a Ray task or actor, by the CPUs Ray assigned to it."""
     try:
         n = len(os.sched_getaffinity(0))
     except (AttributeError, OSError):
         n = os.cpu_count() or 1
-    quota = _cgroup_quota()
-    if quota is not None:
-        n = min(n, max(1, math.ceil(quota)))
+    for cap in (_cgroup_quota(), _ray_cpus()):
+        if cap is not None:
+            n = min(n, max(1, math.ceil(cap)))
     return max(1, n)
+
+
+def _ray_cpus() -> float | None:
+    """The CPUs Ray assigned to this worker (None outside a Ray task or actor)."""
+    ray = sys.modules.get("ray")
+    if ray is None:
+        return None
+    try:
+        if not ray.is_initialized():
+            return None
+        ctx = ray.get_runtime_context()
+        if ctx.worker.mode != ray.WORKER_MODE:  # the driver: no share of its own
+            return None
+        return ctx.get_assigned_resources().get("CPU")
+    except Exception:  # noqa: BLE001  (any Ray version without these: no cap)
+        return None
 
 
 def _cgroup_quota() -> float | None:
@@ -59,24 +78,21 @@ def _cgroup_quota() -> float | None:
 
 
 def check_threads(threads, name: str = "num_threads") -> int:
-    """A thread count as an int >= 1 (an int, or a string of digits from the environment);
-    TypeError or ValueError naming `name` otherwise."""
-    if isinstance(threads, str):
-        n = int(threads) if threads.strip().isdigit() else 0
-    elif isinstance(threads, bool) or not isinstance(threads, int | np.integer):
+    """A thread count as an int >= 1; TypeError or ValueError naming `name` otherwise."""
+    if isinstance(threads, bool) or not isinstance(threads, int | np.integer):
         raise TypeError(f"{name} must be a positive integer, got {threads!r}")
-    else:
-        n = int(threads)
-    if n < 1:
+    if threads < 1:
         raise ValueError(f"{name} must be a positive integer, got {threads!r}")
-    return n
+    return int(threads)
 
 
 def default_threads() -> int:
     """`QUAD_ENV_THREADS` if set, else `available_cpus()`."""
-    value = os.environ.get(ENV_VAR)
-    if value is not None and value.strip():
-        return check_threads(value, ENV_VAR)
+    value = os.environ.get(ENV_VAR, "").strip()
+    if value:
+        if not value.isdigit():
+            raise ValueError(f"{ENV_VAR} must be a positive integer, got {value!r}")
+        return check_threads(int(value), ENV_VAR)
     return available_cpus()
 
 
