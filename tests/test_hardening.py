@@ -295,15 +295,19 @@ def _train(*args, **kw):
 
 
 def test_train_refuses_bad_hyperparameters_before_building_anything(tmp_path):
-    for item, match in (("gamma=abc", "'gamma' must be int or float"),
-                        ("learning_rate=abc", "'learning_rate' must be int or float"),
-                        ("batch_size=0", r"'batch_size' must be in \[1, inf\)"),
-                        ("gamma=1.5", r"'gamma' must be in \[0.0, 1.0\]")):
-        run = tmp_path / item.split("=")[0]
-        r = _train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(run),
-                   "--set", item)
-        assert r.returncode == 2 and match.replace("\\", "") in r.stderr.replace("\\", ""), item
-        assert not run.exists()  # nothing built, no model.zip
+    from agents import config as cfg
+
+    run = tmp_path / "gamma"
+    r = _train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(run),
+               "--set", "gamma=abc")
+    assert r.returncode == 2 and "'gamma' must be int or float, got 'abc'" in r.stderr
+    assert not run.exists()  # nothing built, no model.zip
+    for item, match in ((("learning_rate", "abc"), "'learning_rate' must be int or float"),
+                        (("batch_size", 0), r"'batch_size' must be in \[1, inf\)"),
+                        (("gamma", 1.5), r"'gamma' must be in \[0.0, 1.0\]"),
+                        (("n_epochs", 2.5), "'n_epochs' must be int")):
+        with pytest.raises(cfg.ConfigError, match=match):
+            cfg.load("ppo", "quad_env/Hover-v0", None, dict([item]))
 
 
 def test_train_resume_gives_clear_messages(tmp_path):
