@@ -191,7 +191,9 @@ def plot_task(path: Path, env_id: str, profile: str, logs: dict, reference, task
     axe.axhline(tol, color="r", ls="-.", lw=1.2)
     axe.text(t_end, tol * 1.15, f"success bound {tol} m", color="r", ha="right", va="bottom",
              fontsize=8)
+    top = max(max(float(np.max(a["pos_err"])) for a in logs.values()) * 2, tol * 5)
     axe.set(xlabel="t [s]", ylabel="|position error| [m]", xlim=(0, t_end),
+            ylim=(floor / 2, min(top, 50.0)),
             title=f"position error (values below {floor:g} m drawn at {floor:g})")
     axe.grid(alpha=0.3, which="major", axis="y")  # (colours: the legend above)
 
