@@ -38,8 +38,9 @@ class SuccessEval(BaseCallback):
 
     def __init__(self, env_id: str, run_dir: Path, freq: int, n_episodes: int,
                  profiles: list[str], env_kwargs: dict, seed: int = 10_000,
-                 at_start: bool = False, frame_stack: int = 1):
+                 at_start: bool = False, frame_stack: int = 1, on_eval=None):
         super().__init__()
+        self.on_eval = on_eval  # called with each evaluation's row (a sweep reports it)
         self.frame_stack = frame_stack
         self.at_start = at_start
         self.env_id, self.run_dir, self.freq = env_id, Path(run_dir), int(freq)
@@ -101,6 +102,9 @@ class SuccessEval(BaseCallback):
             (self.run_dir / "best" / "score.txt").write_text(f"{score[0]} {score[1]} return")
         if self.verbose:
             print(row)
+        if self.on_eval is not None:
+            self.on_eval(dict(row, success=self.last_success, ret=score[1],
+                              pos_rmse=float(np.mean(rmses))))
         return row
 
 

@@ -146,9 +146,13 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
           n_timesteps: int | None = None, conf: str | None = None,
           overrides: dict | None = None, run_dir: str | Path | None = None,
           resume: str | Path | None = None, threads: int = 1, progress: bool = True,
-          save_replay_buffer: bool = False, argv: list[str] | None = None) -> Path:
+          save_replay_buffer: bool = False, argv: list[str] | None = None,
+          on_eval=None) -> Path:
     """Train (or resume) one run; returns the run folder. Ctrl-C saves and re-raises; any
-    failure marks meta.json `failed` with the reason."""
+    failure marks meta.json `failed` with the reason. `on_eval(row)` is called after each
+    evaluation (success, ret, pos_rmse, timesteps, wall_s and the per-profile columns); a
+    SystemExit raised from it (Ray Tune's scheduler stopping the trial) ends the run as
+    `stopped`."""
     import torch
 
     torch.set_num_threads(int(threads))  # small MLPs: 1 thread is fastest (38 s vs 1 s measured)
@@ -230,7 +234,7 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
                                     ev["n_episodes"], ev.get("profiles", ["nominal"]),
                                     block.get("env_kwargs", {}),
                                     at_start=steps0 == 0 and bool(block.get("pretrain")),
-                                    frame_stack=block.get("frame_stack", 1))
+                                    frame_stack=block.get("frame_stack", 1), on_eval=on_eval)
             callbacks.append(evaluator)
         callbacks.append(Checkpoint(run_dir, block.get("checkpoint_freq", max(total // 10, 1)),
                                     save_replay_buffer))
@@ -243,6 +247,9 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
         status = "done"
     except KeyboardInterrupt:
         status, reason = "interrupted", "KeyboardInterrupt (Ctrl-C)"
+        raise
+    except SystemExit:
+        status, reason = "stopped", "stopped by Ray Tune (its scheduler, or the sweep's end)"
         raise
     except BaseException as exc:
         reason = f"{type(exc).__name__}: {exc}"

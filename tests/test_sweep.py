@@ -1,0 +1,110 @@
+"""Sweeps on Ray Tune: seeds and search spaces checked before Ray starts; a 2-trial sweep on a
+local Ray where one trial crashes and the sweep goes on and reports it."""
+
+import csv
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+from agents import config as cfg
+from agents.sweep import SweepError, load_space, nest, parse_seeds
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = {"n_envs": 4, "n_steps": 64, "batch_size": 128, "n_epochs": 1, "max_episode_steps": 100,
+        "checkpoint_freq": 256, "eval.n_episodes": 2, "eval.freq": 256}
+
+
+def test_seeds_as_a_range_a_list_or_one():
+    assert parse_seeds("0-4") == [0, 1, 2, 3, 4]
+    assert parse_seeds("0,3,7") == [0, 3, 7]
+    assert parse_seeds("5") == [5]
+    assert parse_seeds("0-1,9") == [0, 1, 9]
+    for bad in ("a", "3-1", "-1", "1,1", "1.5"):
+        with pytest.raises(SweepError, match="--seeds"):
+            parse_seeds(bad)
+
+
+def write(tmp_path, space) -> Path:
+    p = tmp_path / "space.yaml"
+    p.write_text(yaml.safe_dump(space))
+    return p
+
+
+def test_a_search_space_of_every_kind_parses(tmp_path):
+    space = {"learning_rate": {"loguniform": [1e-4, 1e-3]}, "gamma": {"uniform": [0.98, 0.99]},
+             "n_steps": {"choice": [64, 128]}, "n_epochs": {"grid": [3, 5]},
+             "batch_size": {"randint": [64, 256]}, "policy_kwargs.log_std_init": -1.5}
+    assert load_space(write(tmp_path, space), "ppo", "quad_env/Hover-v0") == space
+    assert nest({"policy_kwargs.log_std_init": -1.5, "gamma": 0.9}) == {
+        "policy_kwargs": {"log_std_init": -1.5}, "gamma": 0.9}
+    from agents.sweep import to_tune
+
+    tuned = to_tune(space)
+    assert tuned["policy_kwargs.log_std_init"] == -1.5 and "grid_search" in tuned["n_epochs"]
+
+
+@pytest.mark.parametrize("space, match", [
+    ({"no_such_key": {"choice": [1]}}, "no_such_key"),
+    ({"n_steps": {"choice": ["many"]}}, "'n_steps' = 'many'"),
+    ({"gamma": {"uniform": [0.99, 0.9]}}, "'gamma': uniform needs .*low < high"),
+    ({"learning_rate": {"loguniform": [0.0, 1e-3]}}, "loguniform needs low > 0"),
+    ({"n_steps": {"sample": [1, 2]}}, "'n_steps' must be a value or one of"),
+    ({"n_steps": {"choice": []}}, "choice needs a non-empty list"),
+    ({"batch_size": {"choice": [0]}}, "'batch_size' = 0"),
+    ({"seed": {"choice": [1, 2]}}, "'seed' is set by the flags"),
+])
+def test_a_bad_search_space_names_the_key(tmp_path, space, match):
+    with pytest.raises(SweepError, match=match):
+        load_space(write(tmp_path, space), "ppo", "quad_env/Hover-v0")
+
+
+def sweep(*args, timeout=600):
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    return subprocess.run([sys.executable, str(ROOT / "sweep.py"), *args], capture_output=True,
+                          text=True, timeout=timeout, cwd=ROOT, env=env)
+
+
+def test_bad_flags_fail_before_ray_starts(tmp_path):
+    r = sweep("--algo", "ppo", "--env", "quad_env/Hover-v0", "--seeds", "x", "--out",
+              str(tmp_path / "s"))
+    assert r.returncode == 2 and "--seeds" in r.stderr
+    r = sweep("--algo", "ppo", "--env", "quad_env/Nope-v0", "--out", str(tmp_path / "s"))
+    assert r.returncode == 2 and "Nope-v0" in r.stderr
+    r = sweep("--algo", "ppo", "--env", "quad_env/Hover-v0", "--space",
+              str(write(tmp_path, {"gamma": {"uniform": [1, 0]}})), "--out", str(tmp_path / "s"))
+    assert r.returncode == 2 and "'gamma'" in r.stderr
+    assert not (tmp_path / "s").exists() and "Ray instance" not in r.stderr
+
+
+def test_a_two_trial_sweep_on_local_ray_reports_the_crashing_trial_and_goes_on(tmp_path):
+    # the second value passes the config's checks but the env refuses it when the trial runs
+    space = dict(TINY, **{"env_kwargs.control_hz": {"grid": [50, 1.0e7]}})
+    out = tmp_path / "sweep"
+    r = sweep("--algo", "ppo", "--env", "quad_env/Hover-v0", "--seeds", "0", "--space",
+              str(write(tmp_path, space)), "--n-timesteps", "512", "--out", str(out))
+    assert r.returncode == 0, r.stderr[-3000:]
+    assert "trial failed" in r.stderr and "control_hz" in r.stderr
+    trials = list(csv.DictReader(open(out / "trials.csv")))
+    assert sorted(t["status"] for t in trials) == ["done", "error"]
+    ok = next(t for t in trials if t["status"] == "done")
+    assert float(ok["timesteps"]) == 512 and 0 <= float(ok["success"]) <= 1
+    run = Path(ok["run_dir"])
+    for name in ("config.yaml", "meta.json", "model.zip", "vecnormalize.pkl", "evaluations.csv"):
+        assert (run / name).is_file(), name
+    meta = json.loads((run / "meta.json").read_text())
+    assert meta["status"] == "done" and meta["torch_threads"] == 1
+    md = (out / "results.md").read_text()
+    assert "env_kwargs.control_hz=50" in md and "1 (1)" in md
+    best = yaml.safe_load((out / "best.yaml").read_text())
+    block = best["quad_env/Hover-v0"]
+    assert block["env_kwargs"]["control_hz"] == 50 and block["n_timesteps"] == 512
+    cfg.validate(block, "ppo", "quad_env/Hover-v0", "best.yaml")  # ready for configs/
+    assert (out / "trials.png").stat().st_size > 5000
+    again = sweep("--algo", "ppo", "--env", "quad_env/Hover-v0", "--seeds", "0", "--space",
+                  str(tmp_path / "space.yaml"), "--n-timesteps", "512", "--out", str(out))
+    assert again.returncode == 2 and "--resume" in again.stderr  # not over the old one
