@@ -17,7 +17,8 @@ space's samples: `--seeds 0-4 --num-samples 8` is 40 trials.
 
 Each trial writes the run folder that train.py writes (under its trial directory) and reports
 every evaluation to Tune: `success` (the mean of the evaluated profiles), `success_<profile>`,
-`return`, `pos_rmse`, `timesteps`, `wall_s`; ASHA stops weak trials on `success`. Results
+`return`, `pos_rmse`, `timesteps`, `wall_s`, `trial_s`; ASHA stops weak trials on `score`, the
+success rate with ties broken by the return (as train.py picks `best/`). Results
 (`--out`): `results.csv` and `results.md` (one row per configuration: success over the seeds,
 RMSE, wall-clock, env steps), `trials.csv` (one row per trial, its error if it failed),
 `best.yaml` (the best configuration as a block for `configs/`) and `trials.png` (every trial's
@@ -44,6 +45,7 @@ from . import config as cfg
 SPECS = ("choice", "grid", "uniform", "loguniform", "randint")
 EXPERIMENT = "sweep"  # Tune's experiment folder inside --out
 METRICS = ("success", "return", "pos_rmse", "timesteps", "wall_s", "trial_s")
+SCORE_TIE = 1e-7  # returns stay below 1e5: the return only orders trials of equal success
 
 
 class SweepError(ValueError):
@@ -166,7 +168,9 @@ def _trial(config: dict, *, algo: str, env_id: str, n_timesteps: int | None,
     run_dir = Path(runs) / tune.get_context().get_trial_id()
 
     def report(row: dict) -> None:
-        metrics = {"success": row["success"], "return": row["ret"],
+        # Tune's metric: the success rate, ties broken by the return (as train.py's best/)
+        metrics = {"score": row["success"] + row["ret"] * SCORE_TIE, "success": row["success"],
+                   "return": row["ret"],
                    "pos_rmse": row["pos_rmse"], "timesteps": row["timesteps"],
                    "wall_s": row["wall_s"], "trial_s": round(time.time() - t0, 1)}
         metrics |= {k: v for k, v in row.items() if k.startswith("success_")}
@@ -228,7 +232,7 @@ def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
             tuner = tune.Tuner(
                 trainable,
                 param_space={"seed": tune.grid_search(seeds), "params": to_tune(space)},
-                tune_config=tune.TuneConfig(metric="success", mode="max", scheduler=sched,
+                tune_config=tune.TuneConfig(metric="score", mode="max", scheduler=sched,
                                             num_samples=num_samples),
                 run_config=tune.RunConfig(
                     name=EXPERIMENT, storage_path=str(out), verbose=1,

@@ -248,8 +248,10 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
     except KeyboardInterrupt:
         status, reason = "interrupted", "KeyboardInterrupt (Ctrl-C)"
         raise
-    except SystemExit:
-        status, reason = "stopped", "stopped by Ray Tune (its scheduler, or the sweep's end)"
+    except SystemExit:  # Ray Tune ends a trial by raising it from its report
+        done = model is not None and model.num_timesteps >= total
+        status, reason = ("done", None) if done else (
+            "stopped", "stopped by Ray Tune (its scheduler, or the sweep was interrupted)")
         raise
     except BaseException as exc:
         reason = f"{type(exc).__name__}: {exc}"
