@@ -19,9 +19,12 @@
 
 from __future__ import annotations
 
+import contextlib
 import os
+import shutil
 import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 
@@ -296,6 +299,20 @@ def display_available() -> bool:
     return True
 
 
+@contextlib.contextmanager
+def _viewer_on_path():
+    """The rerun viewer installed beside this Python (a venv's bin/) on PATH while it is
+    spawned (rerun looks it up on PATH, which an unactivated venv does not have)."""
+    here = str(Path(sys.executable).parent)
+    old = os.environ.get("PATH", "")
+    if shutil.which("rerun") is None and shutil.which("rerun", path=here):
+        os.environ["PATH"] = here + os.pathsep + old
+    try:
+        yield
+    finally:
+        os.environ["PATH"] = old
+
+
 class EpisodeView:
     """Vehicle i of a core, followed through its episodes and rendered (module docstring)."""
 
@@ -353,7 +370,8 @@ class EpisodeView:
                 from .recording import blueprint, log_scene
 
                 self.live = rr.RecordingStream("quad_env live")
-                self.live.spawn(default_blueprint=blueprint())
+                with _viewer_on_path():
+                    self.live.spawn(default_blueprint=blueprint())
                 log_scene(self.live, self.core.params, self.core.task.reference,
                           self.core.task.duration_s)
             except Exception as exc:  # noqa: BLE001  (any failure to start: warn, run on)
