@@ -27,6 +27,8 @@ from numba import njit, types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
+from . import arguments
+
 ENV_VAR = "QUAD_ENV_THREADS"
 
 
@@ -79,11 +81,7 @@ def _cgroup_quota() -> float | None:
 
 def check_threads(threads, name: str = "num_threads") -> int:
     """A thread count as an int >= 1; TypeError or ValueError naming `name` otherwise."""
-    if isinstance(threads, bool) or not isinstance(threads, int | np.integer):
-        raise TypeError(f"{name} must be a positive integer, got {threads!r}")
-    if threads < 1:
-        raise ValueError(f"{name} must be a positive integer, got {threads!r}")
-    return int(threads)
+    return arguments.number(name, threads, low=1, integer=True)
 
 
 def default_threads() -> int:

@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .. import compilation, threads
+from .. import arguments, compilation, threads
 from ..vehicles import VehicleParams
 from . import kernels
 from .layout import (INTEGRATORS, P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_INV_I, P_INV_MASS,
@@ -217,10 +217,9 @@ class Stepper:
 
     def __init__(self, params, n: int, dt: float, *, substeps: int = 1, integrator: str = "rk4",
                  drag: bool = False, ground: bool = False, num_threads: int | None = None):
-        if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
-            raise ValueError(f"n must be a positive number of vehicles, got {n!r}")
+        self.n = arguments.number("n", n, low=1, integer=True)
         self.integ = check_integration(dt, substeps, integrator)
-        self.n, self.dt, self.substeps = int(n), float(dt), int(substeps)
+        self.dt, self.substeps = float(dt), int(substeps)
         self.params = _check_params(params, self.n)
         self.drag, self.ground = int(bool(drag)), int(bool(ground))
         self.num_threads = threads.resolve_threads(num_threads)

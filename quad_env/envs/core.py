@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import compilation, dynamics, threads, vehicles
-from . import arguments
+from .. import arguments
 from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
 from ..dynamics.layout import L_DECAY, L_PARAM, LANES, PARAM_DIM

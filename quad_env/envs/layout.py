@@ -53,8 +53,6 @@ INT_KEYS = STEP_INT_KEYS + SUMMARY_INT_KEYS
 BOOL_KEYS = STEP_BOOL_KEYS + SUMMARY_BOOL_KEYS
 INFO_DIM, COUNT_DIM, FLAG_DIM = len(FLOAT_KEYS), len(INT_KEYS), len(BOOL_KEYS)
 I_ = {k: j for keys in (FLOAT_KEYS, INT_KEYS, BOOL_KEYS) for j, k in enumerate(keys)}  # rows
-# the first summary row of the floats, counts and flags (after the step keys)
-SUMMARY_ROWS = (len(STEP_FLOAT_KEYS), len(STEP_INT_KEYS), len(STEP_BOOL_KEYS))
 
 # ---- env constants vector `ec` (float64): time step, dynamics, action map, perturbations
 (E_DT, E_SUBSTEPS, E_INTEG, E_DRAG, E_W_HOVER, E_W_MAX, E_NORMALIZED, E_N_PREV, E_PHASE_OBS,
