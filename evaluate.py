@@ -27,7 +27,7 @@ from agents.evaluation import run_episodes
 from agents.learned import AgentLoadError
 from agents.loading import NAMES, load_agent
 from agents.report import episode_row, markdown_table, plot_task, summarize, write_results
-from agents.training import git_commit
+from agents.provenance import git_commit
 from quad_env import vehicles
 from quad_env.envs.profiles import PROFILES
 from quad_env.recording import write_rrd

@@ -2,7 +2,8 @@
 
 `train(...)` is what `train.py` calls. A run folder is self-describing:
 
-    config.yaml        algo, env id, seed and the resolved config block
+    config.yaml        algo, env id, seed, the resolved config block and the env it trained
+                       on (`agents.provenance.env_record`: defaults, spaces, a probe rollout)
     meta.json          command lines, git commit, versions, seeds, steps, wall-clock, steps/s,
                        status; "pretrain": a warm start's statistics and its own wall-clock
                        (not in wall_clock_s, which is the RL training's)
@@ -16,10 +17,7 @@
 from __future__ import annotations
 
 import json
-import os
-import platform
 import shlex
-import subprocess
 import sys
 import time
 import zipfile
@@ -31,32 +29,10 @@ import yaml
 from . import config as cfg
 from .callbacks import Checkpoint, Progress, SuccessEval, save_run_state
 from .learned import CONFIG, META, MODEL, NORM
+from .provenance import env_record, git_commit, versions
 
 ACTIVATION_CLASSES = {"tanh": "Tanh", "relu": "ReLU", "elu": "ELU", "leaky_relu": "LeakyReLU",
                       "silu": "SiLU"}
-
-
-def git_commit() -> str | None:
-    try:
-        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
-                             cwd=Path(__file__).resolve().parent, timeout=10)
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"],
-                               capture_output=True, text=True,
-                               cwd=Path(__file__).resolve().parent, timeout=10).stdout.strip()
-        return out.stdout.strip() + ("-dirty" if dirty else "") if out.returncode == 0 else None
-    except (OSError, subprocess.SubprocessError):
-        return None
-
-
-def versions() -> dict:
-    import gymnasium
-    import stable_baselines3
-    import torch
-
-    return {"python": platform.python_version(), "numpy": np.__version__,
-            "gymnasium": gymnasium.__version__, "stable_baselines3": stable_baselines3.__version__,
-            "torch": torch.__version__, "machine": f"{platform.machine()} {platform.system()}",
-            "cpus": os.cpu_count()}
 
 
 def make_env(env_id: str, block: dict, seed: int):
@@ -186,8 +162,9 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
              "conf_file": conf_name or f"configs/{algo}.yaml", "overrides": overrides or {},
              "config": block}, sort_keys=False))
         meta = {"algo": algo, "env_id": env_id, "seed": seed, "commands": [],
-                "git_commit": git_commit(), "versions": versions(), "wall_clock_s": 0.0,
-                "timesteps": 0, "save_replay_buffer": save_replay_buffer, "torch_threads": threads}
+                "git_commit": git_commit(exclude=run_dir), "versions": versions(),
+                "wall_clock_s": 0.0, "timesteps": 0, "save_replay_buffer": save_replay_buffer,
+                "torch_threads": threads}
     meta["commands"].append(command)
     meta["status"] = "running"
     meta.pop("reason", None)
@@ -198,6 +175,10 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
     status, reason = "failed", None
     try:
         env = make_env(env_id, block, seed)
+        if resume is None:  # the env it trains on, for the check of a shipped policy
+            conf_data = yaml.safe_load((run_dir / CONFIG).read_text())
+            conf_data["env"] = env_record(env_id, block)
+            (run_dir / CONFIG).write_text(yaml.safe_dump(conf_data, sort_keys=False))
         klass = cfg.algo_class(algo)
         if resume is not None:
             from stable_baselines3.common.vec_env import VecNormalize

@@ -1,13 +1,18 @@
-"""Training-quality benchmark: the shipped policies against the targets of the training issue.
+"""Training benchmark: the README's training command per algorithm x task x seed, against the
+targets of the training issue.
 
-Usage: python benchmarks/bench_training.py [--episodes 50]
+Usage: python benchmarks/bench_training.py [--algos ppo sac] [--tasks Hover Circle Maneuver]
+           [--seeds 0 1 2] [--train] [--runs runs/bench] [--episodes 50]
 
-For every run folder in policies/<algo>/<env>/ it reads the training wall-clock and steps from
-meta.json and measures success over seeded episodes in the nominal and perturbed profiles (the
-envs' own success definition), then prints a Markdown table with the targets, and below it the
-analytic baselines on the same episodes (the comparison the targets ask for). Run it with the
-machine otherwise idle; the wall-clock is what train.py recorded (it says if it ran beside
-another training).
+Seed 0 is the shipped policy (`policies/<algo>/<env>`, trained by exactly that command). Other
+seeds are run folders `<runs>/<algo>_<task>_s<seed>`; with `--train` a missing one is trained
+first with the README's command (`python train.py --algo A --env E --seed S --run-dir F`), one
+at a time. Every run is then evaluated on seeded episodes (the envs' own success definition):
+50 per profile, 100 for the Maneuver (the issue's numbers), seeds 1000 on; the feedback
+baseline flies the same episodes. It prints one row per run, then the medians and worst seeds
+against the targets, and copies each run's small files (config.yaml, meta.json,
+evaluations.csv) to docs/training_runs/ for the learning curves (`benchmarks/plot_training.py`).
+Wall-clock is what train.py recorded: RL training plus a warm start's, without process start.
 """
 
 from __future__ import annotations
@@ -16,67 +21,107 @@ import argparse
 import json
 import os
 import platform
+import shutil
+import subprocess
+import sys
 import time
+from pathlib import Path
 
 import numpy as np
 
-from agents.analytic import AGENTS
 from agents.evaluation import run_episodes
 from agents.learned import LearnedAgent
 from agents.loading import POLICY_DIR, load_agent
 
-# (env name) -> (max training minutes, success nominal, success perturbed), from the issue
-TARGETS = {"ppo": {"Hover-v0": (2, 0.95, 0.95), "Circle-v0": (10, 0.95, 0.95),
-                   "Maneuver-v0": (60, 0.90, 0.80)},
-           "sac": {"Hover-v0": (None, 0.95, 0.95), "Circle-v0": (None, 0.95, 0.95)}}
+ROOT = Path(__file__).resolve().parent.parent
+CURVES = ROOT / "docs" / "training_runs"
+TASKS = ("Hover", "Circle", "Maneuver")
+# (algo, task) -> (median wall-clock bound [min], nominal bound, perturbed bound); a perturbed
+# bound of None: at least the feedback baseline's on the same episodes
+TARGETS = {("ppo", "Hover"): (0.75, 0.95, 0.95), ("ppo", "Circle"): (4, 0.95, 0.95),
+           ("ppo", "Maneuver"): (20, 0.90, None), ("sac", "Hover"): (5, 0.95, 0.95),
+           ("sac", "Circle"): (20, 0.95, 0.95), ("sac", "Maneuver"): (None, None, None)}
+
+
+def run_folder(algo: str, task: str, seed: int, runs: Path) -> Path:
+    return POLICY_DIR / algo / f"{task}-v0" if seed == 0 else runs / f"{algo}_{task}_s{seed}"
+
+
+def train(algo: str, task: str, seed: int, folder: Path) -> None:
+    cmd = [sys.executable, "train.py", "--algo", algo, "--env", f"quad_env/{task}-v0",
+           "--seed", str(seed), "--run-dir", os.path.relpath(folder, ROOT), "--no-progress"]
+    print(f"training: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
+    subprocess.run(cmd, cwd=ROOT, check=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+
+
+def rates(agent, env_id: str, episodes: int, seed: int) -> list[float]:
+    return [run_episodes(agent, env_id, episodes, profile=p, seed=seed).rate()
+            for p in ("nominal", "perturbed")]
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--episodes", type=int, default=50)
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--algos", nargs="+", default=["ppo", "sac"], choices=["ppo", "sac"])
+    ap.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
+    ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
+    ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "bench",
+                    help="folder of the runs of seeds other than 0")
+    ap.add_argument("--train", action="store_true", help="train the runs that are missing")
+    ap.add_argument("--episodes", type=int, default=50, help="per profile (Maneuver: 2x)")
     ap.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
     a = ap.parse_args()
     print(f"# bench_training: {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()}, "
-          f"{os.cpu_count()} CPUs; `python benchmarks/bench_training.py --episodes {a.episodes}`")
-    print("\n| algo | env | steps | train wall-clock | target | success nominal | success "
-          "perturbed | target | touchdown [m/s] mean / p90 / max (perturbed) |")
+          f"{os.cpu_count()} CPUs; `python benchmarks/bench_training.py {' '.join(sys.argv[1:])}`")
+    print("\n| algo | task | seed | env steps | wall-clock [min] | success nominal | success "
+          "perturbed | feedback perturbed | commit |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---|")
-    env_ids = []
-    for folder in sorted(POLICY_DIR.glob("*/*")):
-        if not (folder / "meta.json").is_file():
-            continue
-        algo, env_name = folder.parent.name, folder.name
-        meta = json.loads((folder / "meta.json").read_text())
-        env_id = meta["env_id"]
-        env_ids.append(env_id)
-        rates, td = measure(LearnedAgent.load(folder, env_id), env_id, a.episodes, a.seed)
-        minutes, s_nom, s_per = TARGETS.get(algo, {}).get(env_name, (None, None, None))
-        # RL wall-clock plus a warm start's (collection and regression; recorded apart)
-        wall = (meta["wall_clock_s"] + meta.get("pretrain", {}).get("wall_clock_s", 0.0)) / 60
-        wall_target = f"<= {minutes} min" if minutes else "-"
-        succ_target = f">= {s_nom:.0%} / {s_per:.0%}" if s_nom else "-"
-        print(f"| {algo} | {env_name} | {meta['timesteps']:,} | {wall:.1f} min | {wall_target} "
-              f"| {rates[0]:.0%} | {rates[1]:.0%} | {succ_target} | {td} |")
-    print("\n| baseline | env | success nominal | success perturbed | touchdown [m/s] mean / p90 / "
-          "max (perturbed) |")
-    print("|---|---|---:|---:|---|")
-    for env_id in sorted(set(env_ids)):
-        for name in AGENTS:
-            rates, td = measure(load_agent(name, env_id), env_id, a.episodes, a.seed)
-            print(f"| {name} | {env_id.split('/')[-1]} | {rates[0]:.0%} | {rates[1]:.0%} | {td} |")
-
-
-def measure(agent, env_id: str, episodes: int, seed: int) -> tuple[list[float], str]:
-    """Success rates (nominal, perturbed) and, for the Maneuver, the perturbed touchdowns."""
-    rates, td = [], "-"
-    for prof in ("nominal", "perturbed"):
-        res = run_episodes(agent, env_id, episodes, profile=prof, seed=seed)
-        rates.append(res.rate())
-        if env_id.endswith("Maneuver-v0") and prof == "perturbed":
-            v = np.array([e["touchdown_speed_final"] for e in res.episodes if e["has_touchdown"]])
-            td = (f"{v.mean():.4f} / {np.percentile(v, 90):.4f} / {v.max():.4f} "
-                  f"({v.size} touchdowns)") if v.size else "no touchdown"
-    return rates, td
+    feedback: dict[str, list[float]] = {}
+    summary = {}
+    for algo in a.algos:
+        for task in a.tasks:
+            env_id = f"quad_env/{task}-v0"
+            n = a.episodes * (2 if task == "Maneuver" else 1)
+            if task not in feedback:
+                feedback[task] = rates(load_agent("feedback", env_id), env_id, n, a.seed)
+            rows = []
+            for seed in a.seeds:
+                folder = run_folder(algo, task, seed, a.runs)
+                if not (folder / "meta.json").is_file():
+                    if not a.train:
+                        print(f"| {algo} | {task} | {seed} | (no run: --train) |||||")
+                        continue
+                    train(algo, task, seed, folder)
+                meta = json.loads((folder / "meta.json").read_text())
+                wall = (meta["wall_clock_s"] + meta.get("pretrain", {}).get("wall_clock_s", 0.0))
+                nom, per = rates(LearnedAgent.load(folder, env_id), env_id, n, a.seed)
+                rows.append((wall / 60, nom, per))
+                print(f"| {algo} | {task} | {seed} | {meta['timesteps']:,} | {wall / 60:.2f} | "
+                      f"{nom:.0%} | {per:.0%} | {feedback[task][1]:.0%} | "
+                      f"{(meta.get('git_commit') or '?')[:10]} |", flush=True)
+                dest = CURVES / f"{algo}_{task}_s{seed}"
+                dest.mkdir(parents=True, exist_ok=True)
+                for name in ("config.yaml", "meta.json", "evaluations.csv"):
+                    if (folder / name).is_file():
+                        shutil.copy(folder / name, dest / name)
+            if rows:
+                summary[(algo, task)] = np.array(rows)
+    print("\n| algo | task | seeds | median wall-clock [min] | target | worst nominal | worst "
+          "perturbed | target (nominal / perturbed) | met |")
+    print("|---|---|---:|---:|---:|---:|---:|---:|---|")
+    for (algo, task), r in summary.items():
+        minutes, s_nom, s_per = TARGETS[(algo, task)]
+        s_per_v = feedback[task][1] if s_per is None and s_nom is not None else s_per
+        ok = ((minutes is None or np.median(r[:, 0]) <= minutes)
+              and (s_nom is None or r[:, 1].min() >= s_nom)
+              and (s_per_v is None or r[:, 2].min() >= s_per_v))
+        if (algo, task) == ("sac", "Maneuver"):  # at least the feedback baseline's perturbed
+            s_per_v = feedback[task][1]
+            ok = r[:, 2].min() >= s_per_v
+        target = (f"{s_nom:.0%}" if s_nom is not None else "-") + " / " + (
+            f"{s_per_v:.0%}" + (" (feedback)" if s_per is None else ""))
+        print(f"| {algo} | {task} | {len(r)} | {np.median(r[:, 0]):.2f} | "
+              f"{'<= ' + str(minutes) if minutes else '-'} | {r[:, 1].min():.0%} | "
+              f"{r[:, 2].min():.0%} | {target} | {'yes' if ok else 'no'} |")
 
 
 if __name__ == "__main__":

@@ -22,23 +22,30 @@ _base: &base
 
 quad_env/Hover-v0:
   <<: *base
-  n_timesteps: !!float 1.2e6
-  learning_rate: !!float 1e-3   # measured: 100 % / 100 % at 0.8M steps (5e-4: 44 % perturbed at 1.2M)
+  # measured (seeds 0 and 2, 16 + 16 episodes): 100 % / 100 % from 0.5 M steps; lr 2e-3: seed 2
+  # at 0.7 M; 1e-3: 0.8 to 1.0 M (docs/training.md)
+  n_timesteps: !!float 6e5
+  learning_rate: !!float 3e-3
   max_episode_steps: 500  # 10 s episodes from random starts; evaluated over the full 120 s
-  eval: {freq: 400000, n_episodes: 16, profiles: [nominal, perturbed]}
+  eval: {freq: 200000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 200000
 
 quad_env/Circle-v0:
   <<: *base
-  n_timesteps: !!float 1e7
+  # measured (seed 1): 100 % / 100 % from 2.5 M steps at 2e-3 (5e-4: 10 M steps); 3e-3 (seed 0)
+  # reached 100 % / 88 % at 2 M, then collapsed twice
+  n_timesteps: !!float 3e6
+  learning_rate: !!float 2e-3
   max_episode_steps: 750
   env_kwargs: {profile: perturbed, random_start_time: true}
-  eval: {freq: 1000000, n_episodes: 16, profiles: [nominal, perturbed]}
+  eval: {freq: 500000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 500000
 
 quad_env/Maneuver-v0:
   <<: *base
-  n_timesteps: !!float 2.5e6
+  # 2.5 M steps and a warm start of 1 M samples x 20 epochs took 27.6 min; the best evaluation
+  # of that run came at 1.875 M steps, most of the time went to the warm start's regression
+  n_timesteps: !!float 1e6
   # fine-tuning the warm start gently: with 16 frames, 1e-4 fell from 69 % to 50 % perturbed
   # (16 episodes) by 1.25 M steps and stayed there; 3e-5 held 59 to 78 % (32 episodes), best at
   # 1.875 M. (With 8 frames and the 4 mm/s flare, 3e-4 lost the warm start within 2.5 M.)
@@ -54,12 +61,12 @@ quad_env/Maneuver-v0:
     log_std_init: -3.0    # around a warm-started mean, less noise than from scratch
   # PPO from scratch: 0 % success in three runs of 25-30 M steps (takeoff and landing are rare
   # events); so the policy first imitates the feedback baseline (agents/pretrain.py)
-  pretrain: {agent: feedback, timesteps: !!float 1e6, epochs: 20, action_noise: 0.03}
+  pretrain: {agent: feedback, timesteps: !!float 5e5, epochs: 10, action_noise: 0.03}
   # from the ground at t = 0, as evaluated: the warm start knows these states (measured: with
   # random start times and updating normalisation statistics PPO lost the warm start, RMSE
   # 2 m after 2.5 M steps; with t = 0 starts and frozen statistics, 0.05 m)
   env_kwargs: {profile: perturbed, random_start_time: false}
   # 32 episodes per profile: the evaluation picks best/, and 16 leave it to luck (a checkpoint
   # at 66 % on 32 episodes scored 52 % on 50 others)
-  eval: {freq: 625000, n_episodes: 32, profiles: [nominal, perturbed]}
-  checkpoint_freq: 500000
+  eval: {freq: 250000, n_episodes: 32, profiles: [nominal, perturbed]}
+  checkpoint_freq: 250000

@@ -47,8 +47,9 @@ from .layout import (COUNT_DIM, E_ACT_NOISE, E_BATTERY_WH, E_DELAY, E_DRAG, E_DT
 # position: a broad term (a gradient from far away) and a sharp one (precision pays)
 W_POS, SCALE_POS, SCALE_POS_FINE = 1.0, 0.25, 0.05
 W_VEL, SCALE_VEL = 0.3, 0.5  # exp(-|e_v| / 0.5 m/s)
-# heading: half peaked (holding heading pays), half (1 + cos) / 2 (a gradient from any error)
-W_HEAD, SCALE_YAW = 0.4, 0.35
+# heading: half peaked at the tolerances' scale (4 deg: holding heading pays as precision of
+# position does), half (1 + cos) / 2 (a gradient from any error)
+W_HEAD, SCALE_YAW = 0.4, 0.07
 W_ALIVE = 0.2
 W_RATE, RATE_CAP = 0.02, 0.05  # -min(0.02 |omega|^2, 0.05)
 W_EFFORT, EFFORT_CAP = 0.05, 0.05  # -min(0.05 mean(a_dev^2), 0.05)

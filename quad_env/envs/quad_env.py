@@ -53,7 +53,7 @@ ENV_DOC = """
     reward = position + velocity + heading + alive + rates + effort + terminal, each in
     `info["reward_<name>"]`:
     position = (exp(-|e_p| / 0.25 m) + exp(-|e_p| / 0.05 m)) / 2, velocity = 0.3 exp(-|e_v| / 0.5 m/s),
-    heading = 0.2 exp(-|e_yaw| / 0.35 rad) + 0.1 (1 + cos e_yaw), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
+    heading = 0.2 exp(-|e_yaw| / 0.07 rad) + 0.1 (1 + cos e_yaw), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
     effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash;
     Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 37 s) to 60 s), q =
     exp(-max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2), ramp = clip(1 - (37 s - t) / 2 s, 0, 1):
@@ -120,6 +120,8 @@ ENV_DOC = """
         `reset(options=...)` rejects unknown keys
       - vector env: autoreset modes (default NEXT_STEP, was same-step only), the episode
         summary in every step's info, `final_info` as SyncVectorEnv, `num_threads`
+      - the heading reward's peaked term is sharper, exp(-|e_yaw| / 0.07 rad) (was 0.35): a
+        10 deg yaw offset cost PPO Hover policies little, and failed their 5 deg bound
 """
 
 
