@@ -31,10 +31,11 @@ import numpy as np
 
 from agents.evaluation import run_episodes
 from agents.learned import LearnedAgent
-from agents.loading import POLICY_DIR, load_agent
+from agents.loading import load_agent
 
 ROOT = Path(__file__).resolve().parent.parent
 CURVES = ROOT / "docs" / "training_runs"
+POLICY_DIR = ROOT / "policies"  # this checkout's (the import may resolve to another)
 TASKS = ("Hover", "Circle", "Maneuver")
 # (algo, task) -> (median wall-clock bound [min], nominal bound, perturbed bound); a perturbed
 # bound of None: at least the feedback baseline's on the same episodes
