@@ -64,13 +64,19 @@ def main() -> None:
     timed(model.policy, "_predict", "rollout: policy forward")  # SAC's actor
     timed(torch.optim.Adam, "step", "update: optimizer step")
     timed(torch.Tensor, "backward", "update: backward")
-    timed(model.policy, "evaluate_actions", "update: forward (minibatches)")
     timed(model, "train", "update: total")
     timed(model, "collect_rollouts", "rollout: total")
     if a.algo == "ppo":
+        timed(model.policy, "evaluate_actions", "update: forward (minibatches)")
         timed(model.rollout_buffer, "compute_returns_and_advantage", "rollout: GAE")
         timed(model.rollout_buffer, "get", "update: minibatch sampling")
     else:
+        import stable_baselines3.sac.sac as sac_module
+
+        for net, name in ((model.actor, "action_log_prob"), (model.critic, "forward"),
+                          (model.critic_target, "forward")):
+            timed(net, name, "update: forward (minibatches)")
+        timed(sac_module, "polyak_update", "update: target networks (polyak)")
         timed(model.replay_buffer, "sample", "update: replay sampling")
         timed(model.replay_buffer, "add", "rollout: replay add")
     ev = block.get("eval", {})
@@ -90,7 +96,8 @@ def main() -> None:
             ("rollout: policy forward", 1), ("rollout: GAE", 1), ("rollout: replay add", 1),
             ("evaluation", 1), ("update: total", None), ("update: forward (minibatches)", 1),
             ("update: backward", 1), ("update: optimizer step", 1),
-            ("update: minibatch sampling", 1), ("update: replay sampling", 1)]
+            ("update: minibatch sampling", 1), ("update: replay sampling", 1),
+            ("update: target networks (polyak)", 1)]
     print(f"# {a.algo} {a.env}: {model.num_timesteps:,} env steps in {wall:.1f} s "
           f"({model.num_timesteps / wall:,.0f} steps/s); `python benchmarks/profile_learner.py "
           f"--algo {a.algo} --env {a.env} --steps {steps}"

@@ -21,10 +21,12 @@ _base: &base
 
 quad_env/Hover-v0:
   <<: *base
-  n_timesteps: !!float 2e5
+  # measured (former reward): 100 % / 100 % first at 400,000 steps (100,000 gradient steps);
+  # 16 vehicles at one gradient step per 8 transitions and lr 1e-3: RMSE 2.4 m at 100,000
+  n_timesteps: !!float 4.5e5
   max_episode_steps: 500
-  eval: {freq: 40000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 40000
+  eval: {freq: 50000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 50000
 
 quad_env/Circle-v0:
   <<: *base
