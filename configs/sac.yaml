@@ -30,13 +30,21 @@ quad_env/Hover-v0:
 
 quad_env/Circle-v0:
   <<: *base
-  # measured: 0 % and 1.8 m RMSE at 0.3 M steps; 100 % / 100 % (16 episodes) first at 1.35 M.
-  # The shipped run: 1.5 M, then --resume to 2.5 M (its replay buffer not kept); best at 2.1 M
-  n_timesteps: !!float 2.5e6
-  max_episode_steps: 750
-  env_kwargs: {profile: perturbed, random_start_time: true}
-  eval: {freq: 150000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 150000
+  # from scratch (former reward): 100 % / 100 % first at 1.35 M steps, 50 min here; best of
+  # 2.5 M at 2.1 M (97.5 min). Now a warm start from the feedback baseline over whole 65 s
+  # episodes (from 15 s ones the clone had not seen the second half of the lap: 0 % / 38 %),
+  # then SAC gently (lr 1e-4 crashed every episode within 20,000 steps)
+  n_envs: 16
+  n_timesteps: !!float 3e4
+  max_episode_steps: 3250
+  learning_rate: !!float 1e-5
+  learning_starts: 0
+  target_entropy: -6.0
+  ent_coef: auto_0.01
+  pretrain: {agent: feedback, timesteps: !!float 1e6, epochs: 20, action_noise: 0.03}
+  env_kwargs: {profile: perturbed, random_start_time: false}
+  eval: {freq: 10000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 10000
 
 quad_env/Maneuver-v0:
   <<: *base
