@@ -25,10 +25,11 @@ PROBE_RTOL = 1e-6  # the probe's numbers agree to this across machines and compi
 
 
 def git_commit(exclude: str | Path | None = None) -> str | None:
-    """HEAD, with "-dirty" when tracked files differ from it (outside `exclude`: a run folder
-    retrained in place, such as a shipped policy's, is not code); None outside a checkout."""
+    """HEAD, with "-dirty" when tracked code differs from it: the shipped policies (retrained
+    in place) and the run folder `exclude` are data, not code; None outside a checkout."""
     here = Path(__file__).resolve().parent
-    spec = ["--", ":/"] + ([f":(exclude){Path(exclude).resolve()}"] if exclude else [])
+    spec = ["--", ":/", ":(exclude,top)policies"] + (
+        [f":(exclude){Path(exclude).resolve()}"] if exclude else [])
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
                              cwd=here, timeout=10)
