@@ -36,16 +36,21 @@ quad_env/Circle-v0:
   # reached 100 % / 88 % at 2 M, then collapsed twice
   n_timesteps: !!float 3e6
   learning_rate: !!float 2e-3
-  max_episode_steps: 750
-  env_kwargs: {profile: perturbed, random_start_time: true}
-  eval: {freq: 500000, n_episodes: 16, profiles: [nominal, perturbed]}
+  # whole episodes from t = 0, as evaluated: with 15 s episodes from random start times, seeds
+  # 1 and 2 crashed 4 and 5 of 50 perturbed episodes in the first 4 s (the start from rest is
+  # rare in that curriculum); from t = 0, seed 2 crashed 1 of 50
+  max_episode_steps: 3250
+  env_kwargs: {profile: perturbed, random_start_time: false}
+  eval: {freq: 500000, n_episodes: 32, profiles: [nominal, perturbed]}
   checkpoint_freq: 500000
 
 quad_env/Maneuver-v0:
   <<: *base
   # 2.5 M steps and a warm start of 1 M samples x 20 epochs took 27.6 min; the best evaluation
   # of that run came at 1.875 M steps, most of the time went to the warm start's regression
-  n_timesteps: !!float 1e6
+  # 1 M steps (seed 0): 61 % perturbed on the benchmark's 100 episodes (feedback: 68 %); the
+  # 2.5 M-step run of 2026-12-17 was best at 1.875 M
+  n_timesteps: !!float 2e6
   # fine-tuning the warm start gently: with 16 frames, 1e-4 fell from 69 % to 50 % perturbed
   # (16 episodes) by 1.25 M steps and stayed there; 3e-5 held 59 to 78 % (32 episodes), best at
   # 1.875 M. (With 8 frames and the 4 mm/s flare, 3e-4 lost the warm start within 2.5 M.)
@@ -66,7 +71,7 @@ quad_env/Maneuver-v0:
   # random start times and updating normalisation statistics PPO lost the warm start, RMSE
   # 2 m after 2.5 M steps; with t = 0 starts and frozen statistics, 0.05 m)
   env_kwargs: {profile: perturbed, random_start_time: false}
-  # 32 episodes per profile: the evaluation picks best/, and 16 leave it to luck (a checkpoint
-  # at 66 % on 32 episodes scored 52 % on 50 others)
-  eval: {freq: 250000, n_episodes: 32, profiles: [nominal, perturbed]}
+  # 50 episodes per profile: the evaluation picks best/, and fewer leave it to luck (a
+  # checkpoint at 66 % on 32 episodes scored 52 % on 50 others; 78 % on 32, 61 % on 100)
+  eval: {freq: 250000, n_episodes: 50, profiles: [nominal, perturbed]}
   checkpoint_freq: 250000
