@@ -108,30 +108,6 @@ class SuccessEval(BaseCallback):
         return row
 
 
-class HoldActor(BaseCallback):
-    """SAC: skip the actor's optimizer steps for the first `updates` gradient steps, so that
-    after a warm start the critics fit the behaviour-cloned actor before it follows them (a
-    fresh critic's errors otherwise pull a cloned policy into crashes within 10,000 steps)."""
-
-    def __init__(self, updates: int):
-        super().__init__()
-        self.updates = int(updates)
-
-    def _on_training_start(self):
-        opt = self.model.actor.optimizer
-        step = type(opt).step
-
-        def held(*args, **kwargs):
-            if self.model._n_updates < self.updates:
-                return None
-            return step(opt, *args, **kwargs)
-
-        opt.step = held
-
-    def _on_step(self) -> bool:
-        return True
-
-
 class Checkpoint(BaseCallback):
     """Model and stats into the run folder every `freq` env steps (the resume point)."""
 

@@ -32,8 +32,6 @@ BLOCK_KEYS = {
     "checkpoint_freq": ((int, float), "environment steps between checkpoints"),
     "pretrain": ((dict,), "behaviour-cloning warm start, keys in agents.pretrain.PRETRAIN_KEYS"),
     "frame_stack": ((int,), "the policy sees the last k observations (agents/history.py)"),
-    "actor_delay": ((int,), "SAC: gradient steps before the actor updates (its critics learn "
-                            "first; after a warm start, from the demonstrations)"),
 }
 EVAL_KEYS = {
     "freq": ((int, float), "environment steps between evaluations"),

@@ -27,7 +27,7 @@ import numpy as np
 import yaml
 
 from . import config as cfg
-from .callbacks import Checkpoint, HoldActor, Progress, SuccessEval, save_run_state
+from .callbacks import Checkpoint, Progress, SuccessEval, save_run_state
 from .learned import CONFIG, META, MODEL, NORM
 from .provenance import env_record, git_commit, versions
 
@@ -217,10 +217,6 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
                                     at_start=steps0 == 0 and bool(block.get("pretrain")),
                                     frame_stack=block.get("frame_stack", 1), on_eval=on_eval)
             callbacks.append(evaluator)
-        if block.get("actor_delay"):
-            if algo != "sac":
-                raise cfg.ConfigError(f"actor_delay is a SAC option; {algo} has no separate actor")
-            callbacks.append(HoldActor(block["actor_delay"]))
         callbacks.append(Checkpoint(run_dir, block.get("checkpoint_freq", max(total // 10, 1)),
                                     save_replay_buffer))
         callbacks.append(Progress(total, evaluator, progress))

@@ -33,7 +33,9 @@ quad_env/Circle-v0:
   # from scratch (former reward): 100 % / 100 % first at 1.35 M steps, 50 min here; best of
   # 2.5 M at 2.1 M (97.5 min). Now a warm start from the feedback baseline over whole 65 s
   # episodes (from 15 s ones the clone had not seen the second half of the lap: 0 % / 38 %),
-  # then SAC gently (lr 1e-4 crashed every episode within 20,000 steps)
+  # then SAC. SAC crashed the clone within 10,000 steps at lr 1e-4 and at 1e-5, and also when
+  # its actor was held for the first 4,000 gradient steps while the critics learned: best/ is
+  # the warm start (evaluated before the first update)
   n_envs: 16
   n_timesteps: !!float 3e4
   max_episode_steps: 3250
@@ -48,24 +50,24 @@ quad_env/Circle-v0:
 
 quad_env/Maneuver-v0:
   <<: *base
-  # SAC did not improve on its warm start in any variant tried (each within 50,000 steps):
+  # SAC did not improve on its warm start in any variant tried, here or on the Circle (above):
   # a fresh critic took the RMSE from 0.09 m to 3.9 m; critics fitted to the returns plus the
-  # demonstrations in the replay buffer (below) crashed every episode at 1.2 s; with 16 frames
-  # and lr 3e-5 (below) the warm start landed 16/16 nominal and 12/16 perturbed, and no
-  # evaluation after 25,000 SAC steps landed any. best/ keeps the warm start (evaluated before
-  # the first update), which these 100,000 steps do not beat.
-  n_timesteps: !!float 1e5
+  # demonstrations in the replay buffer crashed every episode at 1.2 s; with 16 frames and lr
+  # 3e-5 no evaluation after 25,000 SAC steps landed any (100,000 steps: 30 min). best/ keeps
+  # the warm start (evaluated before the first update); 10,000 steps show what SAC does to it
+  n_timesteps: !!float 1e4
   max_episode_steps: 2000  # 40 s: an episode from t = 0 reaches the 37 s touchdown
   # memory, as the PPO Maneuver (configs/ppo.yaml): the last 16 observations. Without it the
   # warm start touched down at 2.8 cm/s, nominal
   frame_stack: 16
   learning_rate: !!float 3e-5  # gentle, as the PPO Maneuver's fine-tuning
-  buffer_size: 600000      # 16 frames: 4 KB per observation, stored twice per transition
+  buffer_size: 400000      # 16 frames: 4 KB per observation, stored twice per transition
   learning_starts: 0       # the warm start fills the replay buffer with demonstrations
   target_entropy: -6.0     # about std 0.05 per rotor (the default -4 doubles it)
   ent_coef: auto_0.01      # start the temperature low: at 1 its entropy bonus swamps the reward
-  # as the PPO Maneuver: first imitate the feedback baseline (agents/pretrain.py), from t = 0
-  pretrain: {agent: feedback, timesteps: !!float 6e5, epochs: 20, action_noise: 0.03}
+  # as the PPO Maneuver: first imitate the feedback baseline (agents/pretrain.py), from t = 0;
+  # 600,000 samples x 20 epochs took 20 min, most of it the regression
+  pretrain: {agent: feedback, timesteps: !!float 3e5, epochs: 10, action_noise: 0.03}
   env_kwargs: {profile: perturbed, random_start_time: false}
-  eval: {freq: 25000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 25000
+  eval: {freq: 5000, n_episodes: 50, profiles: [nominal, perturbed]}
+  checkpoint_freq: 5000

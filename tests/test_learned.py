@@ -63,19 +63,3 @@ def test_numpy_actor_follows_training_and_declines_other_policies():
     np.testing.assert_array_equal(LearnedAgent(sde).predict(obs)[0],
                                   sde.predict(obs, deterministic=True)[0])
 
-
-def test_hold_actor_keeps_the_sac_actor_while_its_critics_learn():
-    from agents.callbacks import HoldActor
-
-    def params(net):
-        return torch.cat([p.detach().flatten().clone() for p in net.parameters()])
-
-    env = gym.make("quad_env/Hover-v0", max_episode_steps=50)
-    for delay, actor_moves in ((10_000, False), (0, True)):
-        model = SAC("MlpPolicy", env, device="cpu", seed=0, learning_starts=20,
-                    buffer_size=500, batch_size=16, policy_kwargs={"net_arch": [16]})
-        actor, critic = params(model.actor), params(model.critic)
-        model.learn(120, callback=HoldActor(delay))
-        assert model._n_updates >= 100
-        assert not torch.equal(params(model.critic), critic)  # the critics learned
-        assert torch.equal(params(model.actor), actor) != actor_moves
