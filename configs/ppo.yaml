@@ -34,11 +34,12 @@ quad_env/Circle-v0:
   <<: *base
   # measured (seed 1): 100 % / 100 % from 2.5 M steps at 2e-3 (5e-4: 10 M steps); 3e-3 (seed 0)
   # reached 100 % / 88 % at 2 M, then collapsed twice
-  n_timesteps: !!float 3e6
+  n_timesteps: !!float 4e6
   learning_rate: !!float 2e-3
   # whole episodes from t = 0, as evaluated: with 15 s episodes from random start times, seeds
   # 1 and 2 crashed 4 and 5 of 50 perturbed episodes in the first 4 s (the start from rest is
-  # rare in that curriculum); from t = 0, seed 2 crashed 1 of 50
+  # rare in that curriculum); from t = 0 (3 M steps) seed 2 crashed 1 of 50, seed 0 9 of 50,
+  # also in the first seconds, its evaluations still rising (94 % of 32 at 3 M)
   max_episode_steps: 3250
   env_kwargs: {profile: perturbed, random_start_time: false}
   eval: {freq: 500000, n_episodes: 32, profiles: [nominal, perturbed]}

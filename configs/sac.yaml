@@ -21,12 +21,21 @@ _base: &base
 
 quad_env/Hover-v0:
   <<: *base
-  # measured (former reward): 100 % / 100 % first at 400,000 steps (100,000 gradient steps);
-  # 16 vehicles at one gradient step per 8 transitions and lr 1e-3: RMSE 2.4 m at 100,000
-  n_timesteps: !!float 4.5e5
+  # from scratch, 8 vehicles, one gradient step per 4 transitions: 100 % / 100 % first at
+  # 400,000 steps with the former heading reward (22 min); with the present one 0 % / 0 % at
+  # 450,000 (RMSE 0.14 m, 28.9 min beside other runs). 16 vehicles at one gradient step per 8
+  # transitions and lr 1e-3: RMSE 2.4 m at 100,000. So, as the Circle (below): a warm start
+  # from the feedback baseline, best/ keeping it where SAC does not improve on it
+  n_envs: 16
+  n_timesteps: !!float 2e4
   max_episode_steps: 500
-  eval: {freq: 50000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 50000
+  learning_rate: !!float 1e-5
+  learning_starts: 0
+  target_entropy: -6.0
+  ent_coef: auto_0.01
+  pretrain: {agent: feedback, timesteps: !!float 3e5, epochs: 10, action_noise: 0.03}
+  eval: {freq: 10000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 10000
 
 quad_env/Circle-v0:
   <<: *base
