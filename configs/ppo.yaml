@@ -39,9 +39,10 @@ quad_env/Circle-v0:
   # whole episodes from t = 0, as evaluated: with 15 s episodes from random start times, seeds
   # 1 and 2 crashed 4 and 5 of 50 perturbed episodes in the first 4 s (the start from rest is
   # rare in that curriculum); from t = 0 (3 M steps) seed 2 crashed 1 of 50, seed 0 9 of 50,
-  # also in the first seconds, its evaluations still rising (94 % of 32 at 3 M)
+  # also in the first seconds (4 M: 94 % of 50). Training on starts 1.5x as far off as the
+  # evaluated ones fixed that: seed 0, 100 % / 100 % on the benchmark's 50
   max_episode_steps: 3250
-  env_kwargs: {profile: perturbed, random_start_time: false}
+  env_kwargs: {profile: perturbed, random_start_time: false, start_spread: 1.5}
   eval: {freq: 500000, n_episodes: 32, profiles: [nominal, perturbed]}
   checkpoint_freq: 500000
 
