@@ -95,9 +95,10 @@ def plot_task(task: str, runs: dict, out: Path) -> Path:
             if lab not in labels:
                 handles.append(h)
                 labels.append(lab)
-    fig.legend(handles, labels, loc="upper center", ncol=len(labels), frameon=False)
-    fig.suptitle(f"{task}-v0: train.py's evaluations during training", y=0.995, fontsize=11)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False)
+    fig.suptitle(f"{task}-v0: train.py's evaluations during training (RL env steps; "
+                 f"wall-clock includes a warm start)", fontsize=11)
+    fig.tight_layout(rect=(0, 0.05, 1, 1))
     path = out / f"training_{task}.png"
     fig.savefig(path, dpi=80)
     plt.close(fig)

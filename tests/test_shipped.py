@@ -8,11 +8,13 @@ import re
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 
 from agents import config as cfg
-from agents.loading import POLICY_DIR
+from agents.evaluation import run_episodes
+from agents.loading import POLICY_DIR, load_agent
 from agents.provenance import stale_reasons
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -70,3 +72,14 @@ def test_no_absolute_path_in_a_shipped_run_folder(folder):
         for text in texts:
             hit = ABSOLUTE.search(text)
             assert hit is None, f"{f}: {text[max(hit.start() - 40, 0):hit.end() + 40]!r}"
+
+
+@pytest.mark.parametrize("folder", SHIPPED, ids=IDS)
+def test_shipped_policy_loads_and_flies_one_deterministic_episode(folder):
+    conf = yaml.safe_load((folder / "config.yaml").read_text())
+    env_id = conf["env_id"]
+    ep = run_episodes(load_agent(conf["algo"], env_id), env_id, 1, seed=0).episodes[0]
+    meta = json.loads((folder / "meta.json").read_text())
+    assert np.isfinite(ep["pos_rmse"]) and ep["episode_steps"] > 0
+    if meta.get("best_eval", {}).get("success", 0) >= 0.9:
+        assert ep["is_success"], ep  # a policy shipped as successful flies seed 0

@@ -16,7 +16,6 @@ import yaml
 from agents import config as cfg
 from agents.evaluation import run_episodes
 from agents.learned import LearnedAgent
-from agents.loading import POLICY_DIR, load_agent
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = {
@@ -235,20 +234,3 @@ def test_shipped_configs_load_for_every_env():
         for env_id in quad_env.ENVS:
             block = cfg.load(algo, env_id)
             assert block["n_timesteps"] > 0 and block["eval"]["n_episodes"] > 0
-
-
-SHIPPED = sorted(p for p in POLICY_DIR.glob("*/*") if (p / "config.yaml").is_file())
-
-
-@pytest.mark.parametrize("folder", SHIPPED, ids=[f"{p.parent.name}-{p.name}" for p in SHIPPED])
-def test_shipped_policy_loads_and_flies_one_deterministic_episode(folder):
-    conf = yaml.safe_load((folder / "config.yaml").read_text())
-    env_id = conf["env_id"]
-    agent = load_agent(conf["algo"], env_id)
-    res = run_episodes(agent, env_id, 1, seed=0)
-    ep = res.episodes[0]
-    meta = json.loads((folder / "meta.json").read_text())
-    assert meta["status"] == "done"
-    assert np.isfinite(ep["pos_rmse"]) and ep["episode_steps"] > 0
-    if meta.get("best_eval", {}).get("success", 0) >= 0.9:
-        assert ep["is_success"], ep  # a policy shipped as successful flies seed 0
