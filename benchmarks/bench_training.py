@@ -52,7 +52,8 @@ def train(algo: str, task: str, seed: int, folder: Path) -> None:
     cmd = [sys.executable, "train.py", "--algo", algo, "--env", f"quad_env/{task}-v0",
            "--seed", str(seed), "--run-dir", os.path.relpath(folder, ROOT), "--no-progress"]
     print(f"training: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
-    subprocess.run(cmd, cwd=ROOT, check=True, env={**os.environ, "OMP_NUM_THREADS": "1"})
+    subprocess.run(cmd, cwd=ROOT, check=True, stdout=sys.stderr,  # the tables stay on stdout
+                   env={**os.environ, "OMP_NUM_THREADS": "1"})
 
 
 def rates(agent, env_id: str, episodes: int, seed: int) -> list[float]:

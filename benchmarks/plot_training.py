@@ -105,9 +105,37 @@ def plot_task(task: str, runs: dict, out: Path) -> Path:
     return path
 
 
+def plot_variant(algo: str, task: str, runs: dict, out: Path) -> Path:
+    """A run of another recipe (a folder named <name>_<task>_s<seed>, e.g. ppo-scratch):
+    success and RMSE against wall-clock, with the feedback baseline's level."""
+    fig, (ax_s, ax_e) = plt.subplots(1, 2, figsize=(10, 3.2))
+    for seed, c, warm, ev in runs[(algo, task)]:
+        level = feedback_level(task, ev)
+        x = (c["wall_s"] + warm) / 60
+        ax_s.plot(x, 100 * c["success_perturbed"], "-o", ms=3, label=f"perturbed, seed {seed}")
+        ax_s.plot(x, 100 * c["success_nominal"], ":o", ms=3, label=f"nominal, seed {seed}")
+        ax_e.semilogy(x, np.maximum(c["pos_rmse_perturbed"], 1e-4), "-o", ms=3)
+    ax_s.axhline(100 * level["perturbed"][0], color="k", ls="--", lw=1, label="feedback")
+    ax_e.axhline(level["perturbed"][1], color="k", ls="--", lw=1)
+    ax_s.set_ylabel("success [%]")
+    ax_e.set_ylabel("position RMSE, perturbed [m]")
+    for ax in (ax_s, ax_e):
+        ax.set_xlabel("wall-clock [min]")
+        ax.grid(alpha=0.3)
+    ax_s.set_ylim(-5, 105)
+    ax_s.legend(fontsize=8)
+    fig.suptitle(f"{task}-v0, {algo}", fontsize=10)
+    fig.tight_layout()
+    path = out / f"training_{task}_{algo}.png"
+    fig.savefig(path, dpi=80)
+    plt.close(fig)
+    return path
+
+
 def plot_summary(runs: dict, out: Path) -> Path:
     """README: perturbed success against wall-clock, one panel per task, PPO and SAC."""
-    tasks = [t for t in ("Hover", "Circle", "Maneuver") if any(k[1] == t for k in runs)]
+    tasks = [t for t in ("Hover", "Circle", "Maneuver")
+             if any(k[1] == t and k[0] in ALGOS for k in runs)]
     fig, axes = plt.subplots(1, len(tasks), figsize=(4 * len(tasks), 2.8), squeeze=False)
     for ax, task in zip(axes[0], tasks, strict=True):
         level = None
@@ -138,8 +166,10 @@ def main() -> None:
     a = ap.parse_args()
     runs = load_runs(a.runs)
     a.out.mkdir(parents=True, exist_ok=True)
-    for task in sorted({t for _, t in runs}):
+    for task in sorted({t for a_, t in runs if a_ in ALGOS}):
         print(plot_task(task, runs, a.out))
+    for algo, task in sorted(k for k in runs if k[0] not in ALGOS):
+        print(plot_variant(algo, task, runs, a.out))
     print(plot_summary(runs, a.out))
 
 
