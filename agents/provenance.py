@@ -94,9 +94,9 @@ def stale_reasons(saved: dict, env_id: str, block: dict) -> list[str]:
     for key in ("rewards", "obs_mean"):
         was = np.asarray(saved.get("probe", {}).get(key, []), dtype=float)
         new = np.asarray(now["probe"][key])
-        if was.shape != new.shape or not np.allclose(was, new, rtol=PROBE_RTOL, atol=1e-9):
-            step = (int(np.argmax(~np.isclose(was, new, rtol=PROBE_RTOL, atol=1e-9)))
-                    if was.shape == new.shape else 0)
-            reasons.append(f"probe {key} differ from step {step} (the physics, reward or "
-                           f"observation changed)")
+        close = (np.isclose(was, new, rtol=PROBE_RTOL, atol=1e-9) if was.shape == new.shape
+                 else np.zeros(1, dtype=bool))
+        if not close.all():
+            reasons.append(f"probe {key} differ from step {int(np.argmin(close))} (the physics, "
+                           f"reward or observation changed)")
     return reasons

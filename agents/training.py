@@ -91,6 +91,10 @@ def _write_meta(run_dir: Path, meta: dict) -> None:
     tmp.replace(run_dir / META)
 
 
+def _write_config(run_dir: Path, conf_data: dict) -> None:
+    (run_dir / CONFIG).write_text(yaml.safe_dump(conf_data, sort_keys=False))
+
+
 def _read_run(run_dir: Path) -> tuple[dict, dict]:
     """config.yaml and meta.json of a run folder to resume, with clear errors."""
     if not (run_dir / CONFIG).is_file() or not (run_dir / MODEL).is_file():
@@ -143,7 +147,7 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
             block["n_timesteps"] = int(n_timesteps)
             conf_data = yaml.safe_load((run_dir / CONFIG).read_text())
             conf_data["config"]["n_timesteps"] = int(n_timesteps)
-            (run_dir / CONFIG).write_text(yaml.safe_dump(conf_data, sort_keys=False))
+            _write_config(run_dir, conf_data)
         save_replay_buffer = save_replay_buffer or meta.get("save_replay_buffer", False)
     else:
         if algo is None or env_id is None:
@@ -157,10 +161,10 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
                                   f"another --run-dir")
         run_dir.mkdir(parents=True, exist_ok=True)
         conf_name = Path(conf).name if conf is not None else None
-        (run_dir / CONFIG).write_text(yaml.safe_dump(
-            {"algo": algo, "env_id": env_id, "seed": seed,
-             "conf_file": conf_name or f"configs/{algo}.yaml", "overrides": overrides or {},
-             "config": block}, sort_keys=False))
+        conf_data = {"algo": algo, "env_id": env_id, "seed": seed,
+                     "conf_file": conf_name or f"configs/{algo}.yaml",
+                     "overrides": overrides or {}, "config": block}
+        _write_config(run_dir, conf_data)
         meta = {"algo": algo, "env_id": env_id, "seed": seed, "commands": [],
                 "git_commit": git_commit(exclude=run_dir), "versions": versions(),
                 "wall_clock_s": 0.0, "timesteps": 0, "save_replay_buffer": save_replay_buffer,
@@ -176,9 +180,7 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
     try:
         env = make_env(env_id, block, seed)
         if resume is None:  # the env it trains on, for the check of a shipped policy
-            conf_data = yaml.safe_load((run_dir / CONFIG).read_text())
-            conf_data["env"] = env_record(env_id, block)
-            (run_dir / CONFIG).write_text(yaml.safe_dump(conf_data, sort_keys=False))
+            _write_config(run_dir, {**conf_data, "env": env_record(env_id, block)})
         klass = cfg.algo_class(algo)
         if resume is not None:
             from stable_baselines3.common.vec_env import VecNormalize

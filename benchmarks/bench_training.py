@@ -37,11 +37,11 @@ ROOT = Path(__file__).resolve().parent.parent
 CURVES = ROOT / "docs" / "training_runs"
 POLICY_DIR = ROOT / "policies"  # this checkout's (the import may resolve to another)
 TASKS = ("Hover", "Circle", "Maneuver")
-# (algo, task) -> (median wall-clock bound [min], nominal bound, perturbed bound); a perturbed
-# bound of None: at least the feedback baseline's on the same episodes
+FEEDBACK = "feedback"  # a bound: at least the feedback baseline's rate on the same episodes
+# (algo, task) -> (median wall-clock bound [min], nominal bound, perturbed bound); None: none
 TARGETS = {("ppo", "Hover"): (0.75, 0.95, 0.95), ("ppo", "Circle"): (4, 0.95, 0.95),
-           ("ppo", "Maneuver"): (20, 0.90, None), ("sac", "Hover"): (5, 0.95, 0.95),
-           ("sac", "Circle"): (20, 0.95, 0.95), ("sac", "Maneuver"): (None, None, None)}
+           ("ppo", "Maneuver"): (20, 0.90, FEEDBACK), ("sac", "Hover"): (5, 0.95, 0.95),
+           ("sac", "Circle"): (20, 0.95, 0.95), ("sac", "Maneuver"): (None, None, FEEDBACK)}
 
 
 def run_folder(algo: str, task: str, seed: int, runs: Path) -> Path:
@@ -112,15 +112,12 @@ def main() -> None:
     print("|---|---|---:|---:|---:|---:|---:|---:|---|")
     for (algo, task), r in summary.items():
         minutes, s_nom, s_per = TARGETS[(algo, task)]
-        s_per_v = feedback[task][1] if s_per is None and s_nom is not None else s_per
+        s_per_v = feedback[task][1] if s_per == FEEDBACK else s_per
         ok = ((minutes is None or np.median(r[:, 0]) <= minutes)
               and (s_nom is None or r[:, 1].min() >= s_nom)
               and (s_per_v is None or r[:, 2].min() >= s_per_v))
-        if (algo, task) == ("sac", "Maneuver"):  # at least the feedback baseline's perturbed
-            s_per_v = feedback[task][1]
-            ok = r[:, 2].min() >= s_per_v
-        target = (f"{s_nom:.0%}" if s_nom is not None else "-") + " / " + (
-            f"{s_per_v:.0%}" + (" (feedback)" if s_per is None else ""))
+        target = " / ".join("-" if b is None else f"{b:.0%}" for b in (s_nom, s_per_v)) + (
+            " (feedback)" if s_per == FEEDBACK else "")
         print(f"| {algo} | {task} | {len(r)} | {np.median(r[:, 0]):.2f} | "
               f"{'<= ' + str(minutes) if minutes else '-'} | {r[:, 1].min():.0%} | "
               f"{r[:, 2].min():.0%} | {target} | {'yes' if ok else 'no'} |")

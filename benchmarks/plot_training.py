@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 from pathlib import Path
 
@@ -50,11 +51,17 @@ def load_runs(folder: Path) -> dict:
 
 def feedback_level(task: str, ev: dict) -> dict:
     """The feedback baseline on train.py's evaluation episodes (SuccessEval: seeds 10000 on)."""
+    return _feedback_level(task, ev["n_episodes"],
+                           tuple(ev.get("profiles", ["nominal", "perturbed"])))
+
+
+@functools.cache  # each figure asks again for the same episodes
+def _feedback_level(task: str, n_episodes: int, profiles: tuple[str, ...]) -> dict:
     env_id = f"quad_env/{task}-v0"
     agent = load_agent("feedback", env_id)
     out = {}
-    for prof in ev.get("profiles", ["nominal", "perturbed"]):
-        res = run_episodes(agent, env_id, ev["n_episodes"], profile=prof, seed=10_000)
+    for prof in profiles:
+        res = run_episodes(agent, env_id, n_episodes, profile=prof, seed=10_000)
         out[prof] = (res.rate(), res.mean("pos_rmse"))
     return out
 

@@ -19,8 +19,16 @@ _base: &base
   env_kwargs: {profile: perturbed}
   eval: {n_episodes: 16, profiles: [nominal, perturbed]}
 
+# after a warm start (every block below): learning from the first step, the replay buffer
+# filled with the demonstrations; about std 0.05 per rotor (the default -4 doubles it); the
+# temperature starts low (at 1 its entropy bonus swamps the reward)
+_warm: &warm
+  learning_starts: 0
+  target_entropy: -6.0
+  ent_coef: auto_0.01
+
 quad_env/Hover-v0:
-  <<: *base
+  <<: [*warm, *base]
   # from scratch, 8 vehicles, one gradient step per 4 transitions: 100 % / 100 % first at
   # 400,000 steps with the former heading reward (22 min); with the present one 0 % / 0 % at
   # 450,000 (RMSE 0.14 m, 28.9 min beside other runs). 16 vehicles at one gradient step per 8
@@ -30,15 +38,12 @@ quad_env/Hover-v0:
   n_timesteps: !!float 2e4
   max_episode_steps: 500
   learning_rate: !!float 1e-5
-  learning_starts: 0
-  target_entropy: -6.0
-  ent_coef: auto_0.01
   pretrain: {agent: feedback, timesteps: !!float 3e5, epochs: 10, action_noise: 0.03}
   eval: {freq: 10000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 10000
 
 quad_env/Circle-v0:
-  <<: *base
+  <<: [*warm, *base]
   # from scratch (former reward): 100 % / 100 % first at 1.35 M steps, 50 min here; best of
   # 2.5 M at 2.1 M (97.5 min). Now a warm start from the feedback baseline over whole 65 s
   # episodes (from 15 s ones the clone had not seen the second half of the lap: 0 % / 38 %),
@@ -49,16 +54,13 @@ quad_env/Circle-v0:
   n_timesteps: !!float 3e4
   max_episode_steps: 3250
   learning_rate: !!float 1e-5
-  learning_starts: 0
-  target_entropy: -6.0
-  ent_coef: auto_0.01
   pretrain: {agent: feedback, timesteps: !!float 1e6, epochs: 20, action_noise: 0.03}
   env_kwargs: {profile: perturbed, random_start_time: false}
   eval: {freq: 10000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 10000
 
 quad_env/Maneuver-v0:
-  <<: *base
+  <<: [*warm, *base]
   # SAC did not improve on its warm start in any variant tried, here or on the Circle (above):
   # a fresh critic took the RMSE from 0.09 m to 3.9 m; critics fitted to the returns plus the
   # demonstrations in the replay buffer crashed every episode at 1.2 s; with 16 frames and lr
@@ -71,9 +73,6 @@ quad_env/Maneuver-v0:
   frame_stack: 16
   learning_rate: !!float 3e-5  # gentle, as the PPO Maneuver's fine-tuning
   buffer_size: 400000      # 16 frames: 4 KB per observation, stored twice per transition
-  learning_starts: 0       # the warm start fills the replay buffer with demonstrations
-  target_entropy: -6.0     # about std 0.05 per rotor (the default -4 doubles it)
-  ent_coef: auto_0.01      # start the temperature low: at 1 its entropy bonus swamps the reward
   # as the PPO Maneuver: first imitate the feedback baseline (agents/pretrain.py), from t = 0;
   # 600,000 samples x 20 epochs took 20 min, most of it the regression
   pretrain: {agent: feedback, timesteps: !!float 3e5, epochs: 10, action_noise: 0.03}
