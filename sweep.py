@@ -4,7 +4,7 @@
         --space configs/sweeps/ppo_circle.yaml --num-samples 8 --scheduler asha --out sweeps/circle
 
 Without --space: the config's own block over the seeds (a seed-robustness study). Search-space
-format and outputs: `agents/sweep.py`. Ctrl-C stops the sweep; `--resume` continues it from
+format and outputs: `agents/training/sweep.py`. Ctrl-C stops the sweep; `--resume` continues it from
 --out. A cluster: `ray start --head` on one machine, `ray start --address=HEAD:6379` on the
 others, then this command with `--address auto` on any of them.
 """
@@ -15,8 +15,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents import config as cfg
-from agents.sweep import SweepError, load_space, main_print, parse_seeds
+from agents.training import config as cfg
+from agents.training.sweep import SweepError, load_space, main_print, parse_seeds
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -59,7 +59,7 @@ def main(argv=None) -> int:
     except (SweepError, cfg.ConfigError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    from agents.sweep import run
+    from agents.training.sweep import run
 
     out = Path(a.out)
     try:

@@ -3,7 +3,7 @@
     python train.py --algo ppo --env quad_env/Hover-v0 [--seed N] [--n-timesteps N]
         [--conf FILE] [--set key=value ...] [--run-dir DIR] [--resume RUN_DIR]
 
-Run folder layout: `agents/training.py`. Ctrl-C saves the model and statistics and prints the
+Run folder layout: `agents/runs.py`. Ctrl-C saves the model and statistics and prints the
 resume command.
 """
 
@@ -12,8 +12,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from agents import config as cfg
-from agents.training import train
+from agents.runs import RunFolderError
+from agents.training import config as cfg
+from agents.training.trainer import train
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -55,7 +56,7 @@ def main(argv=None) -> int:
                     overrides=cfg.parse_set(a.set), run_dir=a.run_dir, resume=a.resume,
                     threads=a.threads, progress=not a.no_progress,
                     save_replay_buffer=a.save_replay_buffer, argv=["train.py", *argv])
-    except (cfg.ConfigError, FileExistsError, FileNotFoundError) as exc:
+    except (cfg.ConfigError, RunFolderError, FileExistsError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

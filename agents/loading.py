@@ -1,7 +1,7 @@
 """Agents by name: the analytic baselines, the shipped policies, or a run folder / model file.
 
 Shipped policies live in `policies/<algo>/<env name>/` (e.g. `policies/ppo/Hover-v0/`), each a
-run folder written by `train.py` (see `agents/training.py`).
+run folder written by `train.py` (`agents.runs`).
 """
 
 from __future__ import annotations
@@ -12,11 +12,12 @@ import gymnasium as gym
 
 import quad_env
 
-from .analytic import AGENTS
+from .baselines import AGENTS
 from .learned import AgentLoadError, LearnedAgent
+from .training.config import ALGOS
 
 POLICY_DIR = Path(__file__).resolve().parent.parent / "policies"
-LEARNED = ("ppo", "sac")
+LEARNED = ALGOS  # a name of an algorithm: its shipped policy
 NAMES = tuple(AGENTS) + LEARNED
 
 

@@ -29,7 +29,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.evaluation import run_episodes
+from agents.evaluation.episodes import run_episodes
 from agents.learned import LearnedAgent
 from agents.loading import load_agent
 

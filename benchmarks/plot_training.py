@@ -24,7 +24,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import yaml  # noqa: E402
 
-from agents.evaluation import run_episodes  # noqa: E402
+from agents.evaluation.episodes import run_episodes  # noqa: E402
 from agents.loading import load_agent  # noqa: E402
 
 ROOT = Path(__file__).resolve().parent.parent

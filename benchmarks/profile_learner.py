@@ -19,9 +19,9 @@ from collections import defaultdict
 
 import torch
 
-from agents import config as cfg
-from agents.callbacks import SuccessEval
-from agents.training import build_policy_kwargs, hyperparameters, make_env
+from agents.training import config as cfg
+from agents.training.callbacks import SuccessEval
+from agents.training.build import build_policy_kwargs, hyperparameters, make_env
 
 SPENT: dict[str, float] = defaultdict(float)
 CALLS: dict[str, int] = defaultdict(int)

@@ -1,4 +1,4 @@
-# PPO hyperparameters per env id (rl-zoo style). Keys: agents/config.py. Blocks starting with
+# PPO hyperparameters per env id (rl-zoo style). Keys: agents/training/config.py. Blocks starting with
 # "_" only hold shared settings for the YAML anchors.
 _base: &base
   policy: MlpPolicy
@@ -58,7 +58,7 @@ quad_env/Maneuver-v0:
   # 1.875 M. (With 8 frames and the 4 mm/s flare, 3e-4 lost the warm start within 2.5 M.)
   learning_rate: !!float 3e-5
   max_episode_steps: 2000  # 40 s: an episode from t = 0 reaches the 37 s touchdown
-  # memory (agents/history.py): the last 16 observations (320 ms). The touchdown bound
+  # memory (agents/learned/history.py): the last 16 observations (320 ms). The touchdown bound
   # (1 cm/s) is the size of the velocity noise; averaging is what a filter does. Warm start
   # alone, 100 perturbed episodes (seeds 0-99): 67 % with 16 frames; with 8, PPO's best was 65 %
   frame_stack: 16
@@ -67,7 +67,7 @@ quad_env/Maneuver-v0:
     activation_fn: tanh
     log_std_init: -3.0    # around a warm-started mean, less noise than from scratch
   # PPO from scratch: 0 % success in three runs of 25-30 M steps (takeoff and landing are rare
-  # events); so the policy first imitates the feedback baseline (agents/pretrain.py)
+  # events); so the policy first imitates the feedback baseline (agents/training/pretrain.py)
   pretrain: {agent: feedback, timesteps: !!float 5e5, epochs: 10, action_noise: 0.03}
   # from the ground at t = 0, as evaluated: the warm start knows these states (measured: with
   # random start times and updating normalisation statistics PPO lost the warm start, RMSE

@@ -1,4 +1,4 @@
-# SAC hyperparameters per env id (rl-zoo style). Keys: agents/config.py.
+# SAC hyperparameters per env id (rl-zoo style). Keys: agents/training/config.py.
 _base: &base
   policy: MlpPolicy
   n_envs: 8
@@ -73,7 +73,7 @@ quad_env/Maneuver-v0:
   frame_stack: 16
   learning_rate: !!float 3e-5  # gentle, as the PPO Maneuver's fine-tuning
   buffer_size: 400000      # 16 frames: 4 KB per observation, stored twice per transition
-  # as the PPO Maneuver: first imitate the feedback baseline (agents/pretrain.py), from t = 0;
+  # as the PPO Maneuver: first imitate the feedback baseline (agents/training/pretrain.py), from t = 0;
   # 600,000 samples x 20 epochs took 20 min, most of it the regression
   pretrain: {agent: feedback, timesteps: !!float 3e5, epochs: 10, action_noise: 0.03}
   env_kwargs: {profile: perturbed, random_start_time: false}

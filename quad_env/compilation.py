@@ -1,4 +1,11 @@
-"""Where numba keeps the compiled kernels, and the one line said while they compile.
+"""How the compiled kernels are built (one set of numba flags), where numba keeps them, and the
+one line said while they compile.
+
+Every compiled function of the package uses one of the decorators below. All are strict IEEE
+arithmetic (no fast-math): every compiled copy of the same code (a serial or parallel step, a
+fresh compile or the cache) rounds alike, so a vehicle's trajectory does not depend on the path
+that ran it. Kernels over arrays the Python caller owns run without numba's reference counting
+(NRT): nothing in them allocates, and it cost the env step a third of its time.
 
 numba caches compiled code next to the sources (`__pycache__`) when that is writable, else in
 the user-wide cache (`~/.cache/numba`); an entry is valid for the same source file contents
@@ -21,7 +28,23 @@ import tempfile
 from pathlib import Path
 
 import numba
+from numba import njit
 from numba.core.caching import _CacheLocator
+
+_STRICT = dict(cache=True, error_model="numpy")
+jit = njit(**_STRICT)  # functions that allocate (reference counting on)
+jit_nogil = njit(nogil=True, **_STRICT)  # ... and release the GIL (run on worker threads)
+kernel = njit(nogil=True, _nrt=False, **_STRICT)  # entry points over the caller's arrays
+# per-vehicle helpers: compiled once each and inlined by LLVM (numba's own IR-level inlining,
+# `inline="always"`, re-types a helper at every call site: most of the compile time)
+inline = njit(forceinline=True, _nrt=False, **_STRICT)
+
+
+def typed_inline(signature: str):
+    """`inline` compiled for one signature only (a literal argument would compile one version
+    per value)."""
+    return njit(signature, forceinline=True, _nrt=False, **_STRICT)
+
 
 PACKAGE = Path(__file__).resolve().parent
 COMPILE_SECONDS = "10 to 30 s"  # a cold start measured 13 to 14 s here (bench_cold_start.py)

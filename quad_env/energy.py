@@ -12,8 +12,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
 
+from .compilation import inline, jit
 from .vehicles import VehicleParams
 from .vehicles.mt2216 import POWER_W, THRUST_N
 
@@ -24,7 +24,7 @@ _POWER = np.asarray(POWER_W, dtype=np.float64)
 _SLOPE_ABOVE = float((_POWER[-1] - _POWER[-2]) / (_THRUST[-1] - _THRUST[-2]))
 
 
-@njit(cache=True)
+@inline
 def power_per_rotor(thrust_n: float) -> float:
     """Electrical input power of one motor [W] at rotor thrust `thrust_n` [N] (compiled scalar;
     the environments' energy metric calls it per rotor and step)."""
@@ -43,7 +43,7 @@ def power_per_rotor(thrust_n: float) -> float:
     return _POWER[j] + slope * (t - _THRUST[j])
 
 
-@njit(cache=True)
+@jit
 def _power_many(t, out):
     for i in range(t.size):
         out[i] = power_per_rotor(t[i])

@@ -10,10 +10,10 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from .compilation import inline, jit
 
 
-@njit(cache=True, error_model="numpy", forceinline=True, _nrt=False)
+@inline
 def rotmat_rows(qw, qx, qy, qz):
     """R(q) (body to world) as 9 values, row-major; q need not be unit (it is normalised).
 
@@ -24,7 +24,7 @@ def rotmat_rows(qw, qx, qy, qz):
             s * (qx * qz - qw * qy), s * (qy * qz + qw * qx), 1.0 - s * (qx * qx + qy * qy))
 
 
-@njit(cache=True)
+@jit
 def _quat_to_rotmat_batch(q, out):
     for i in range(q.shape[0]):
         r = rotmat_rows(q[i, 0], q[i, 1], q[i, 2], q[i, 3])
@@ -70,7 +70,7 @@ def rotmat_to_quat(rotmat: np.ndarray) -> np.ndarray:
     return q / np.linalg.norm(q, axis=1, keepdims=True)
 
 
-@njit(cache=True, error_model="numpy", forceinline=True, _nrt=False)
+@inline
 def euler_zyx_to_quat_scalar(roll, pitch, yaw):
     """ZYX Euler angles [rad] -> quaternion (w, x, y, z) of R = Rz(yaw) Ry(pitch) Rx(roll)."""
     cr, sr = math.cos(0.5 * roll), math.sin(0.5 * roll)
@@ -80,7 +80,7 @@ def euler_zyx_to_quat_scalar(roll, pitch, yaw):
             cy * sp * cr + sy * cp * sr, sy * cp * cr - cy * sp * sr)
 
 
-@njit(cache=True)
+@jit
 def _euler_to_quat_batch(roll, pitch, yaw, out):
     for i in range(out.shape[0]):
         out[i, 0], out[i, 1], out[i, 2], out[i, 3] = euler_zyx_to_quat_scalar(roll[i], pitch[i],
@@ -122,6 +122,3 @@ def euler_zyx_to_rotmat(roll, pitch, yaw) -> np.ndarray:
     return np.array(out)
 
 
-def yaw_of(quat_wxyz: np.ndarray) -> np.ndarray:
-    """Heading angle [rad] of the body x axis projected on the world xy plane."""
-    return quat_to_euler_zyx(quat_wxyz)[:, 2]

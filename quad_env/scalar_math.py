@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from .compilation import inline
 
 # tan(pi / 8): beyond it, atan(t) = pi/4 + atan((t - 1) / (t + 1)), which brings |u| below it
 TAN_PI_8 = math.sqrt(2.0) - 1.0
@@ -22,7 +22,7 @@ ATAN_P = (-0.3333333333333325, 0.19999999999901275, -0.14285714266539506, 0.1111
           -0.04485655846626989, 0.022780530526983894)
 
 
-@njit(cache=True, error_model="numpy", forceinline=True, _nrt=False)
+@inline
 def atan2(y, x):
     """The angle of (x, y) in [-pi, pi], as math.atan2, for finite y, x (0 at the origin).
 

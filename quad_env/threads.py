@@ -23,11 +23,12 @@ import threading
 from collections.abc import Callable
 
 import numpy as np
-from numba import njit, types
+from numba import types
 from numba.core import cgutils
 from numba.extending import intrinsic
 
 from . import arguments
+from .compilation import inline
 
 ENV_VAR = "QUAD_ENV_THREADS"
 
@@ -122,7 +123,7 @@ def atomic_add(typingctx, arr, idx, val):
 CLAIMED, DONE = 0, 1
 
 
-@njit(cache=True, nogil=True, forceinline=True, _nrt=False)
+@inline
 def claim(counter, blocks, threads):
     """The next range [b0, b1) of `blocks` for this thread (b0 >= blocks: none left): half of
     a thread's share of what is left, at least one block (guided scheduling: large contiguous

@@ -5,9 +5,9 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.analytic import FeedForwardAgent, GeometricAgent
-from agents.evaluation import run_episodes
-from agents.flatness import flat_inputs
+from agents.baselines import FeedForwardAgent, FeedbackAgent
+from agents.evaluation.episodes import run_episodes
+from agents.baselines.flatness import flat_inputs
 from quad_env.envs.core import R_MAX
 from quad_env import dynamics, vehicles
 from quad_env.rotations import rotmat_to_quat
@@ -18,7 +18,7 @@ IDS = ["quad_env/Hover-v0", "quad_env/Circle-v0", "quad_env/Maneuver-v0"]
 
 def agent(kind, vehicle="ae352"):
     # reference and period are (re)read from the env in run_episodes via bind()
-    return {"ff": FeedForwardAgent, "fb": GeometricAgent}[kind](
+    return {"ff": FeedForwardAgent, "fb": FeedbackAgent}[kind](
         SetPoint(), vehicles.get(vehicle), 0.02, lambda w: w)
 
 
@@ -134,7 +134,7 @@ def test_predict_batched_equals_single_and_works_with_sb3_evaluate_policy():
     from stable_baselines3.common.evaluation import evaluate_policy
 
     env = gym.make(IDS[1])
-    fb = GeometricAgent.for_env(env)
+    fb = FeedbackAgent.for_env(env)
     obs, _ = env.reset(seed=0)
     a1, s1 = fb.predict(obs)
     a4, s4 = fb.predict(np.stack([obs] * 4))

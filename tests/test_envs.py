@@ -373,13 +373,13 @@ def test_landing_ahead_of_the_reference_does_not_pay():
 def test_one_rk4_step_per_control_step_is_converged():
     """The default substeps = 1: the feedback baseline flies the same first 20 s of the Circle
     (spin-up from rest, then turning all the time) to within 1e-6 m with 8 substeps."""
-    from agents.analytic import GeometricAgent
+    from agents.baselines import FeedbackAgent
 
     trajectories = []
     for substeps in (1, 8):
         venv = gym.make_vec("quad_env/Circle-v0", num_envs=4,
                             vectorization_mode="vector_entry_point", substeps=substeps)
-        agent = GeometricAgent.for_env(venv)
+        agent = FeedbackAgent.for_env(venv)
         obs, _ = venv.reset(seed=5)
         state, start, pos = None, np.ones(4, dtype=bool), []
         for _ in range(1000):  # 20 s

@@ -11,10 +11,10 @@ import gymnasium as gym
 import numpy as np
 import pytest
 
-from agents.analytic import FeedForwardAgent, GeometricAgent
-from agents.evaluation import run_episodes
+from agents.baselines import FeedForwardAgent, FeedbackAgent
+from agents.evaluation.episodes import run_episodes
 from agents.loading import POLICY_DIR
-from quad_env.recording import RerunRecorder, write_rrd
+from quad_env.envs.recording import RerunRecorder, write_rrd
 
 ROOT = Path(__file__).resolve().parent.parent
 IDS = ["quad_env/Hover-v0", "quad_env/Circle-v0", "quad_env/Maneuver-v0"]
@@ -122,7 +122,7 @@ def test_a_model_for_another_env_is_refused():
 
 def test_recording_reads_back_with_the_episode_log(tmp_path):
     env = gym.make(IDS[2])
-    res = run_episodes(GeometricAgent.for_env(env), IDS[2], 1, profile="perturbed", log=True)
+    res = run_episodes(FeedbackAgent.for_env(env), IDS[2], 1, profile="perturbed", log=True)
     log = res.logs[0].arrays()
     steps = res.episodes[0]["episode_steps"]
     assert len(log["t"]) == steps + 1
@@ -191,7 +191,7 @@ def test_evaluate_is_deterministic_for_a_seed(tmp_path):
 def test_nominal_is_deterministic_so_evaluate_runs_it_once(tmp_path):
     """Every seed gives the same nominal episode (no draw changes it): evaluate.py runs one."""
     env = gym.make(IDS[1])
-    res = run_episodes(GeometricAgent.for_env(env), IDS[1], 3, profile="nominal")
+    res = run_episodes(FeedbackAgent.for_env(env), IDS[1], 3, profile="nominal")
     first = {k: v for k, v in res.episodes[0].items() if k != "seed"}
     assert all({k: v for k, v in e.items() if k != "seed"} == first for e in res.episodes)
     r = evaluate("--agent", "feedforward", "--env", IDS[0], "--episodes", "3", "--profile",

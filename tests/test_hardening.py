@@ -295,7 +295,7 @@ def _train(*args, **kw):
 
 
 def test_train_refuses_bad_hyperparameters_before_building_anything(tmp_path):
-    from agents import config as cfg
+    from agents.training import config as cfg
 
     run = tmp_path / "gamma"
     r = _train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(run),

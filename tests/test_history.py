@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from agents.evaluation import run_episodes
-from agents.history import FrameStack, VecHistory
+from agents.evaluation.episodes import run_episodes
+from agents.learned.history import FrameStack, VecHistory
 from agents.learned import LearnedAgent
 from quad_env.envs import SB3VecEnv
 

@@ -8,12 +8,12 @@ from stable_baselines3 import PPO, SAC
 
 import quad_env  # noqa: F401
 from agents.learned import LearnedAgent, numpy_actor
-from agents.training import ACTIVATION_CLASSES
+from agents.learned.activations import ACTIVATIONS
 
 
 def models(activation):
     env = gym.make("quad_env/Circle-v0")
-    act = getattr(torch.nn, ACTIVATION_CLASSES[activation])
+    act = getattr(torch.nn, ACTIVATIONS[activation][0])
     ppo = PPO("MlpPolicy", env, device="cpu", seed=1,
               policy_kwargs={"net_arch": {"pi": [32, 16], "vf": [8]}, "activation_fn": act})
     sac = SAC("MlpPolicy", env, device="cpu", seed=1, buffer_size=10,
@@ -26,7 +26,7 @@ def models(activation):
     return env, ppo, sac
 
 
-@pytest.mark.parametrize("activation", sorted(ACTIVATION_CLASSES))
+@pytest.mark.parametrize("activation", sorted(ACTIVATIONS))
 def test_numpy_actor_equals_sb3_predict_for_ppo_and_sac(activation):
     env, ppo, sac = models(activation)
     rng = np.random.default_rng(0)

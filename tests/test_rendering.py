@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 import quad_env
-from quad_env.rendering import Camera, speed_colour
+from quad_env.envs.rendering import Camera, speed_colour
 
 
 def _frames(env_id, steps, **kw):

@@ -1,7 +1,7 @@
 """The shipped policies are what the README says: each trained by the README's command at a clean
 commit, on the config block and the env the code has now, with no absolute path in its folder.
 A change of a recipe in configs/, of an env default, or of the physics, reward or observation
-(the probe rollout of `agents.provenance`) fails here until the policy is retrained."""
+(the probe rollout of `agents.training.provenance`) fails here until the policy is retrained."""
 
 import json
 import re
@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 import yaml
 
-from agents import config as cfg
-from agents.evaluation import run_episodes
+from agents.training import config as cfg
+from agents.evaluation.episodes import run_episodes
 from agents.loading import POLICY_DIR, load_agent
-from agents.provenance import stale_reasons
+from agents.training.provenance import stale_reasons
 
 ROOT = Path(__file__).resolve().parent.parent
 SHIPPED = sorted(p for p in POLICY_DIR.glob("*/*") if (p / "config.yaml").is_file())

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from agents import config as cfg
-from agents.sweep import SweepError, load_space, nest, parse_seeds
+from agents.training import config as cfg
+from agents.training.sweep import SweepError, load_space, nest, parse_seeds
 
 ROOT = Path(__file__).resolve().parent.parent
 TINY = {"n_envs": 4, "n_steps": 64, "batch_size": 128, "n_epochs": 1, "max_episode_steps": 100,
@@ -42,7 +42,7 @@ def test_a_search_space_of_every_kind_parses(tmp_path):
     assert load_space(write(tmp_path, space), "ppo", "quad_env/Hover-v0") == space
     assert nest({"policy_kwargs.log_std_init": -1.5, "gamma": 0.9}) == {
         "policy_kwargs": {"log_std_init": -1.5}, "gamma": 0.9}
-    from agents.sweep import to_tune
+    from agents.training.sweep import to_tune
 
     tuned = to_tune(space)
     assert tuned["policy_kwargs.log_std_init"] == -1.5 and "grid_search" in tuned["n_epochs"]

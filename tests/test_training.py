@@ -13,8 +13,8 @@ import numpy as np
 import pytest
 import yaml
 
-from agents import config as cfg
-from agents.evaluation import run_episodes
+from agents.training import config as cfg
+from agents.evaluation.episodes import run_episodes
 from agents.learned import LearnedAgent
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -153,8 +153,8 @@ def test_warm_start_imitates_the_feedback_baseline():
     (MSE down 4x at least) and the statistics are fitted; a bad pretrain key names itself."""
     from stable_baselines3 import PPO
 
-    from agents.pretrain import warm_start
-    from agents.training import make_env
+    from agents.training.pretrain import warm_start
+    from agents.training.build import make_env
 
     block = cfg.load("ppo", "quad_env/Hover-v0", None, {"n_envs": 8})
     env = make_env("quad_env/Hover-v0", block, 0)
@@ -176,8 +176,8 @@ def test_warm_start_imitates_the_feedback_baseline():
 def test_warm_start_statistics_in_chunks_equal_the_whole_sample(monkeypatch):
     """The warm start fits and applies the normalisation a chunk at a time (16-frame Maneuver
     data ran out of memory in one pass): same statistics and normalised rows as one pass."""
-    from agents import pretrain
-    from agents.training import make_env
+    from agents.training import pretrain
+    from agents.training.build import make_env
 
     env = make_env("quad_env/Hover-v0", cfg.load("ppo", "quad_env/Hover-v0", None,
                                                  {"n_envs": 2}), 0)
@@ -203,8 +203,8 @@ def test_sac_warm_start_fits_the_actor_and_both_critics():
     import torch
     from stable_baselines3 import SAC
 
-    from agents.pretrain import warm_start
-    from agents.training import make_env
+    from agents.training.pretrain import warm_start
+    from agents.training.build import make_env
 
     block = cfg.load("sac", "quad_env/Hover-v0", None, {"n_envs": 8})
     env = make_env("quad_env/Hover-v0", block, 0)

@@ -228,10 +228,6 @@ class Stepper:
         self._no_record = np.empty((0, self.n, STATE_DIM))
         self._bad = np.full(1, -1, dtype=np.int64)
 
-    def set_params(self, params) -> None:
-        """Replace the parameters (one set, or one per vehicle)."""
-        self.params = _check_params(params, self.n)
-
     def _ext(self, ext, name: str) -> np.ndarray:
         if ext is None:
             return self._zero

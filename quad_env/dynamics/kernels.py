@@ -22,28 +22,12 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
-
+from ..compilation import inline, jit, jit_nogil, kernel, typed_inline
 from ..rotations import rotmat_rows
 from ..threads import DONE, atomic_add, claim
 from .layout import (L_CMD, L_DECAY, L_FORCE, L_PARAM, L_STATE, L_TORQUE, L_TOUCH, LANE_ROWS,
                      LANES, P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_INV_I, P_INV_MASS, P_IXX,
                      P_IYY, P_IZZ, P_KM, P_KT, P_TAU, P_WMAX, PARAM_DIM, STATE_DIM)
-
-CACHE = True  # compiled code is cached next to the sources (numba's __pycache__)
-
-_FLAGS = dict(cache=CACHE, error_model="numpy")
-jit = njit(**_FLAGS)
-jit_nogil = njit(nogil=True, **_FLAGS)
-# The integrator over a lane buffer and its helpers: no reference counting (nothing here
-# allocates, and the caller holds the buffer), so that the loop over the lanes is plain loads,
-# arithmetic and stores.
-_LANE_FLAGS = dict(_nrt=False, **_FLAGS)
-jit_lanes = njit(**_LANE_FLAGS)
-# Per-vehicle helpers: each compiled once and inlined by LLVM (`forceinline`), so the loop over
-# the lanes is still straight-line code that vectorizes. (numba's own IR-level inlining,
-# `inline="always"`, copies and re-types a helper at every call site: most of the compile time.)
-inline = njit(forceinline=True, **_LANE_FLAGS)
 
 RK4, REPORT, EULER = 0, 1, 2  # integrator codes (layout.INTEGRATORS)
 
@@ -156,7 +140,7 @@ def motor_decay(p, h):
 
 
 # typed once (a literal row would compile one version each)
-@njit("UniTuple(float64, 3)(float64[::1], int64, int64)", forceinline=True, **_LANE_FLAGS)
+@typed_inline("UniTuple(float64, 3)(float64[::1], int64, int64)")
 def _lanes3(W, row, j):
     """Rows row .. row + 2 of lane j of the buffer W, as a tuple.
 
@@ -166,7 +150,7 @@ def _lanes3(W, row, j):
     return W[b], W[b + LANES], W[b + 2 * LANES]
 
 
-@njit("UniTuple(float64, 4)(float64[::1], int64, int64)", forceinline=True, **_LANE_FLAGS)
+@typed_inline("UniTuple(float64, 4)(float64[::1], int64, int64)")
 def _lanes4(W, row, j):
     """Rows row .. row + 3 of lane j, as a tuple (see `_lanes3`)."""
     b = row * LANES + j
@@ -257,7 +241,7 @@ def _substep_euler(W, j, h, drag, ground):
     _lane_finish(W, j, _axpy(s, h, k), _lag(w, c, e_full), s[2], s[5], ground)
 
 
-@jit_lanes
+@kernel
 def advance_lanes(W, m, dt, substeps, integ, drag, ground):
     """One control step of `dt` [s] for the vehicles in lanes 0 .. m - 1 of the lane buffer W
     (layout: `quad_env.dynamics.layout`), in place: their states, and in row L_TOUCH the
@@ -316,15 +300,6 @@ def load_state(x):
     """(17,) array -> (13-tuple rigid state, 4-tuple rotor speeds)."""
     return ((x[0], x[1], x[2], x[3], x[4], x[5], x[6], x[7], x[8], x[9], x[10], x[11], x[12]),
             (x[13], x[14], x[15], x[16]))
-
-
-@inline
-def store_state(x, s, w):
-    """Write the tuples back into a (17,) array."""
-    for r in range(13):
-        x[r] = s[r]
-    for r in range(4):
-        x[13 + r] = w[r]
 
 
 @inline

@@ -13,43 +13,22 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .. import compilation, dynamics, threads, vehicles
-from .. import arguments
+from .. import arguments, compilation, dynamics, threads, vehicles
+from ..dynamics.layout import L_DECAY, L_PARAM, LANES, PARAM_DIM
 from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
-from ..dynamics.layout import L_DECAY, L_PARAM, LANES, PARAM_DIM
 from . import kernels
-from .layout import (BOOL_KEYS, COUNT_DIM, E_ACT_NOISE, E_BATTERY_WH, E_DELAY, E_DIM, E_DRAG,
-                     E_DT, E_ERR_DECAY, E_GUST_PHI, E_GUST_STD, E_INTEG, E_KT_NOMINAL,
-                     E_MAX_STEPS, E_N_PHASES, E_N_PREV, E_NOISE, E_NORMALIZED, E_OBS_POS,
-                     E_OBS_RATE, E_OBS_VEL, E_PHASE_OBS, E_SUBSTEPS, E_W_HOVER, E_W_MAX,
-                     ENV_LANE_ROWS, FLAG_DIM, FLOAT_KEYS, I_, INFO_DIM, INFO_KEYS, INT_KEYS,
-                     OBS_BASE_DIM, R_COS, R_PHASE, R_POS, R_SIN, R_VEL, R_YAW, RC_AIRBORNE_H,
-                     RC_ATT_SPREAD, RC_DIM, RC_HALF_SUBSTEP, RC_INERTIA, RC_KM, RC_KT, RC_MASS,
-                     RC_ON_GROUND, RC_POS_SPREAD, RC_RANDOMIZE, RC_RATE_SPREAD, RC_SPAN_STEPS,
-                     RC_TAU, RC_VEL_SPREAD, RC_W_HOVER, RC_WIND, RC_YAW_SPREAD, REF_DIM,
-                     REWARD_KEYS, SUMMARY_KEYS, V_ACC, V_AIRBORNE, V_ERR_AVG, V_K, V_STEPS,
-                     V_TOUCHDOWN, V_WIND, VB_DIM)
+from . import layout as L
+from .observation import ERR_AVG_TAU, obs_low
 from .profiles import Profile, resolve
+from .reward import R_MAX  # best possible step reward
 
-R_MAX = kernels.R_MAX  # best possible step reward
 __all__ = ["QuadCore", "R_MAX", "REWARD_KEYS", "SUMMARY_KEYS", "INFO_KEYS"]
+REWARD_KEYS, SUMMARY_KEYS, INFO_KEYS = L.REWARD_KEYS, L.SUMMARY_KEYS, L.INFO_KEYS
 
-# The observation's recent mean position error: an exponential moving average with this time
-# constant [s], so that a memoryless policy can learn to cancel steady offsets (wind, mass).
-ERR_AVG_TAU = 2.0
-# Observation bounds (the Box); values are clipped into them.
-POS_ERR_MAX, VEL_MAX, RATE_MAX = 10.0, 20.0, 40.0
-NOISE_BLOCK = 256  # per-vehicle noise is drawn in blocks of this many steps
-# columns of a step's noise: gust 0:3, observed position 3:6, velocity 6:9, rates 9:12, rotors 12:16
-NOISE_DIM = 16
-# uniform draws per reset: start time 0, offsets 1:13, parameter factors 13:20, wind 20:22;
-# drawn in blocks of RESET_BLOCK resets per vehicle (one Generator call per block, not per reset)
-RESET_DRAWS = 22
-RESET_BLOCK = 16
+NOISE_BLOCK = 256  # per-vehicle noise is drawn in blocks of this many steps (layout.NOISE_*)
+RESET_BLOCK = 16  # reset draws (layout.DRAW_*) in blocks of this many resets per vehicle
 MAX_START_SPREAD = 10.0  # start offsets up to 10x the task's (tilts of +/-100 deg)
-
-_ROW_KEYS = FLOAT_KEYS + INT_KEYS + BOOL_KEYS  # `info_row`
 
 
 class StepResult(NamedTuple):
@@ -94,8 +73,7 @@ class QuadCore:
         self.task = task
         self.n = n = arguments.number("num_envs", n, low=1, integer=True)
         self.params = vehicles.get(vehicle)
-        prof = resolve(profile, profile_overrides)
-        self.profile: Profile = prof
+        self.profile: Profile = resolve(profile, profile_overrides)
         control_hz = arguments.number("control_hz", control_hz, low=0.0, low_open=True)
         if action_type not in ("normalized", "rotor_speed"):
             raise ValueError(f"action_type must be 'normalized' or 'rotor_speed', got "
@@ -105,96 +83,119 @@ class QuadCore:
         substeps = arguments.number("substeps", substeps, low=1, integer=True)
         integ = dynamics.check_integration(self.dt, substeps, integrator)
         arguments.flag("random_start_time", random_start_time)
-        self.start_spread = (prof.start_spread if start_spread is None
+        self.start_spread = (self.profile.start_spread if start_spread is None
                              else arguments.number("start_spread", start_spread, low=0.0,
                                                    high=MAX_START_SPREAD))
         span = task.reference.start_span if random_start_time else 0.0
+        self._check_fits(span, control_hz, profile)
+        self.w_hover = self.params.hover_rotor_speed
+        self.w_max = self.params.omega_max
+        self._obs_lo = self.obs_low().astype(np.float64)
+        self.obs_dim = len(self._obs_lo)
+        self.env_consts = self._env_constants(substeps, integ)
+        self.task_consts = task.constants()
+        self.start_consts = self._start_constants(substeps, span)
+        self._allocate()
+        self.num_threads = threads.resolve_threads(num_threads)
+        # threads of the compiled step (`quad_env.threads`); small batches run on one
+        self._threads = self.num_threads if n >= dynamics.PARALLEL_MIN_VEHICLES else 1
+        ends = task.reference.sample(getattr(task.reference, "starts", np.zeros(1)))
+        self._ends = self._rows(ends)
+        # No vehicle's reference index exceeds this (start rows are below the span).
+        self._k_hi = int(np.ceil(self.start_consts[L.S_SPAN_STEPS]))
+        self._tabulate(int(np.ceil((span + 2 * task.duration_s) / self.dt)) + 1)  # covers them
+        self.set_time_limit(None)  # the single env's; see the method
+        self._link()
+        compilation.announce("the env step", kernels.step)
+
+    def _check_fits(self, span: float, control_hz: float, profile) -> None:
+        """MemoryError at once where the buffers of this core would not fit."""
+        n, prof, task = self.n, self.profile, self.task
         table_rows = (span + 2 * task.duration_s) / self.dt + 1
         noise_rows = NOISE_BLOCK if prof.per_step_noise else 1
         arguments.check_fits(
             f"{task.name} with num_envs={n}, control_hz={control_hz:g}, profile {profile!r}",
             # the table, and the reference sampler's arrays while it is filled (~20 per row)
-            8 * ((1 + len(task.preview_s)) * REF_DIM * table_rows + 40 * table_rows
-                 + n * (noise_rows * NOISE_DIM + RESET_BLOCK * RESET_DRAWS + ENV_LANE_ROWS
-                        + VB_DIM + 4 * dynamics.STATE_DIM + 4 * (prof.action_delay_steps + 1)
-                        + 3 * (self.obs_low().size + INFO_DIM + COUNT_DIM + FLAG_DIM))
+            8 * ((1 + len(task.preview_s)) * L.REF_DIM * table_rows + 40 * table_rows
+                 + n * (noise_rows * L.NOISE_DIM + RESET_BLOCK * L.RESET_DRAWS
+                        + L.ENV_LANE_ROWS + L.EP_DIM + 4 * dynamics.STATE_DIM
+                        + 4 * (prof.action_delay_steps + 1)
+                        + 3 * (self.obs_low().size + L.INFO_DIM + L.COUNT_DIM + L.FLAG_DIM))
                  + n * 2000 / 8))  # a Generator per vehicle
-        self.w_hover = self.params.hover_rotor_speed
-        self.w_max = self.params.omega_max
-        self._obs_lo = self.obs_low().astype(np.float64)
-        self.obs_dim = len(self._obs_lo)
-        # compiled-step inputs
-        ec = np.zeros(E_DIM)
-        ec[E_DT], ec[E_SUBSTEPS], ec[E_INTEG], ec[E_DRAG] = self.dt, substeps, integ, prof.drag
-        ec[E_W_HOVER], ec[E_W_MAX] = self.w_hover, self.w_max
-        ec[E_NORMALIZED] = action_type == "normalized"
-        ec[E_N_PREV], ec[E_PHASE_OBS] = len(task.preview_s), task.phase_obs
-        ec[E_N_PHASES] = task.n_phases
-        ec[E_ERR_DECAY] = np.exp(-self.dt / ERR_AVG_TAU)
-        ec[E_KT_NOMINAL], ec[E_BATTERY_WH] = self.params.k_thrust, self.params.battery_energy_wh
-        ec[E_ACT_NOISE], ec[E_GUST_STD] = prof.actuator_noise, prof.gust_std_n
-        ec[E_GUST_PHI] = np.exp(-self.dt / prof.gust_tau_s)
-        ec[E_OBS_POS], ec[E_OBS_VEL], ec[E_OBS_RATE] = (prof.obs_noise_pos, prof.obs_noise_vel,
-                                                       prof.obs_noise_rate)
-        ec[E_NOISE], ec[E_DELAY] = prof.per_step_noise, prof.action_delay_steps
-        self.ec = ec
-        self.tc = task.constants()
-        rc = np.zeros(RC_DIM)  # start distribution (draws: reset) and parameter mismatch
-        sp = self.start_spread
-        rc[RC_POS_SPREAD] = sp * task.start_pos_spread
-        rc[RC_VEL_SPREAD] = sp * task.start_vel_spread
-        rc[RC_ATT_SPREAD] = sp * task.start_att_spread
-        rc[RC_RATE_SPREAD] = sp * task.start_rate_spread
-        rc[RC_YAW_SPREAD], rc[RC_ON_GROUND] = sp * task.start_yaw_spread, task.start_on_ground
-        rc[RC_W_HOVER], rc[RC_AIRBORNE_H] = self.w_hover, task.airborne_height
-        rc[RC_RANDOMIZE], rc[RC_MASS] = prof.randomizes_params, prof.mass
-        rc[RC_INERTIA] = prof.inertia
-        rc[RC_KT], rc[RC_KM], rc[RC_TAU] = prof.k_thrust, prof.k_moment, prof.motor_tau
-        rc[RC_WIND] = prof.wind_mean_n
-        rc[RC_HALF_SUBSTEP] = self.dt / substeps  # the substep h of motor_decay(p, h)
-        self.rc = rc
+
+    def _env_constants(self, substeps: int, integ: int) -> np.ndarray:
+        """The env constants (`layout.E_*`): time step, dynamics, action map, perturbations."""
+        prof, task = self.profile, self.task
+        ec = np.zeros(L.E_DIM)
+        ec[L.E_DT], ec[L.E_SUBSTEPS], ec[L.E_INTEG] = self.dt, substeps, integ
+        ec[L.E_DRAG] = prof.drag
+        ec[L.E_W_HOVER], ec[L.E_W_MAX] = self.w_hover, self.w_max
+        ec[L.E_NORMALIZED] = self.action_type == "normalized"
+        ec[L.E_N_PREV], ec[L.E_PHASE_OBS] = len(task.preview_s), task.phase_obs
+        ec[L.E_N_PHASES] = task.n_phases
+        ec[L.E_ERR_DECAY] = np.exp(-self.dt / ERR_AVG_TAU)
+        ec[L.E_KT_NOMINAL] = self.params.k_thrust
+        ec[L.E_BATTERY_WH] = self.params.battery_energy_wh
+        ec[L.E_ACT_NOISE], ec[L.E_GUST_STD] = prof.actuator_noise, prof.gust_std_n
+        ec[L.E_GUST_PHI] = np.exp(-self.dt / prof.gust_tau_s)
+        ec[L.E_OBS_POS], ec[L.E_OBS_VEL] = prof.obs_noise_pos, prof.obs_noise_vel
+        ec[L.E_OBS_RATE] = prof.obs_noise_rate
+        ec[L.E_NOISE], ec[L.E_DELAY] = prof.per_step_noise, prof.action_delay_steps
+        return ec
+
+    def _start_constants(self, substeps: int, span: float) -> np.ndarray:
+        """The start constants (`layout.S_*`): start distribution and parameter mismatch."""
+        prof, task, sp = self.profile, self.task, self.start_spread
+        sc = np.zeros(L.S_DIM)
+        sc[L.S_POS_SPREAD] = sp * task.start_pos_spread
+        sc[L.S_VEL_SPREAD] = sp * task.start_vel_spread
+        sc[L.S_ATT_SPREAD] = sp * task.start_att_spread
+        sc[L.S_RATE_SPREAD] = sp * task.start_rate_spread
+        sc[L.S_YAW_SPREAD], sc[L.S_ON_GROUND] = sp * task.start_yaw_spread, task.start_on_ground
+        sc[L.S_W_HOVER], sc[L.S_AIRBORNE_H] = self.w_hover, task.airborne_height
+        sc[L.S_RANDOMIZE], sc[L.S_MASS] = prof.randomizes_params, prof.mass
+        sc[L.S_INERTIA] = prof.inertia
+        sc[L.S_KT], sc[L.S_KM], sc[L.S_TAU] = prof.k_thrust, prof.k_moment, prof.motor_tau
+        sc[L.S_WIND] = prof.wind_mean_n
+        sc[L.S_SUBSTEP_DT] = self.dt / substeps  # the substep h of motor_decay(p, h)
+        sc[L.S_SPAN_STEPS] = span / self.dt  # start rows: floor(uniform draw * this)
+        return sc
+
+    def _allocate(self) -> None:
+        """The arrays the compiled step works on (layouts: `layout`)."""
+        n, prof = self.n, self.profile
         self.state = np.zeros((n, dynamics.STATE_DIM))
-        self.vb = np.zeros((n, VB_DIM))
+        self.episode = np.zeros((n, L.EP_DIM))
+        self.episode[:, L.EP_TOUCHDOWN] = np.nan
+        self.episode[:, L.EP_ACC:L.EP_ACC + checks.A_DIM] = checks.A_FRESH
         self.rngs: list[np.random.Generator] = []  # one per vehicle: `set_rngs` (reset)
         self.delay = np.zeros((prof.action_delay_steps + 1, n, 4))
-        # the compiled step's scratch: one lane buffer per LANES vehicles (`kernels.step`)
-        self._lanes = np.zeros((-(-n // LANES), ENV_LANE_ROWS * LANES))
-        self.noise = np.zeros((n, noise_rows, NOISE_DIM))  # one unused row without noise
-        self.draws = np.zeros((n, RESET_BLOCK, RESET_DRAWS))
+        # the compiled step's scratch: one lane buffer per LANES vehicles (`kernels.step`),
+        # each holding its vehicles' parameters (written anew at each reset)
+        self._lanes = np.zeros((-(-n // LANES), L.ENV_LANE_ROWS * LANES))
+        self.packed = dynamics.pack_params(self.params)
+        self.packed_all = np.repeat(self.packed, n, axis=0)
+        lanes = self._lanes.reshape(len(self._lanes), L.ENV_LANE_ROWS, LANES)
+        lanes[:, L_PARAM:L_PARAM + PARAM_DIM] = self.packed[0][:, None]
+        lanes[:, L_DECAY] = dynamics.kernels.motor_decay(
+            self.packed[0], self.start_consts[L.S_SUBSTEP_DT])
+        self._noisy = bool(prof.per_step_noise)
+        noise_rows = NOISE_BLOCK if self._noisy else 1  # one unused row without noise
+        self.noise = np.zeros((n, noise_rows, L.NOISE_DIM))
+        self.draws = np.zeros((n, RESET_BLOCK, L.RESET_DRAWS))
         # next row of each vehicle's noise block and of its reset-draw block (views of one
         # array: one argument of the compiled step)
         self._cursors = np.array([np.full(n, NOISE_BLOCK), np.full(n, RESET_BLOCK)])
         self._everyone = np.ones(n, dtype=bool)
         self._nobody = np.zeros(n, dtype=bool)
         self._action = np.zeros((n, 4))  # the checked action (`check_action`)
-        self.packed = dynamics.pack_params(self.params)
-        self.packed_all = np.repeat(self.packed, n, axis=0)
-        # threads of the compiled step (`quad_env.threads`); small batches run on one
-        self.num_threads = threads.resolve_threads(num_threads)
-        self._threads = self.num_threads if n >= dynamics.PARALLEL_MIN_VEHICLES else 1
         # autoreset outputs of the compiled step (valid until the next step); the final states
         # go into a fresh array per step (`_advance`), this one stands in where none is written
         self._final_obs = np.zeros((n, self.obs_dim), np.float32)
         self._final_state = np.zeros((n, dynamics.STATE_DIM))
         self._pending = np.zeros(n, dtype=bool)
-        ends = task.reference.sample(getattr(task.reference, "starts", np.zeros(1)))
-        self._ends = self._rows(ends)
-        rc[RC_SPAN_STEPS] = span / self.dt  # start rows: floor(uniform draw * this)
-        # No vehicle's reference index exceeds this (start rows are below the span).
-        self._k_hi = int(np.ceil(rc[RC_SPAN_STEPS]))
-        self._tabulate(int(np.ceil((span + 2 * task.duration_s) / self.dt)) + 1)  # covers them
-        self.vb[:, V_TOUCHDOWN] = np.nan
-        self.vb[:, V_ACC:V_ACC + checks.A_DIM] = checks.A_FRESH
-        # every lane holds its vehicle's parameters (written anew at each reset)
-        lanes = self._lanes.reshape(len(self._lanes), ENV_LANE_ROWS, LANES)
-        lanes[:, L_PARAM:L_PARAM + PARAM_DIM] = self.packed[0][:, None]
-        lanes[:, L_DECAY] = dynamics.kernels.motor_decay(self.packed[0], self.dt / substeps)
-        self._noisy = bool(prof.per_step_noise)
         # the single env's step outputs, reused (it converts them to Python values at once)
         self._outs = self._new_outputs()
-        self.set_time_limit(None)  # the single env's; see the method
-        self._link()
-        compilation.announce("the env step", kernels.step)
 
     def _link(self) -> None:
         """Make the cursors views of the array the compiled step reads (again after
@@ -209,10 +210,10 @@ class QuadCore:
     # ---- reference tables --------------------------------------------------------------------
     @staticmethod
     def _rows(ref) -> np.ndarray:
-        out = np.empty((len(ref.yaw), REF_DIM))
-        out[:, R_POS:R_POS + 3], out[:, R_VEL:R_VEL + 3] = ref.pos, ref.vel
-        out[:, R_YAW], out[:, R_PHASE] = ref.yaw, ref.phase
-        out[:, R_COS], out[:, R_SIN] = np.cos(ref.yaw), np.sin(ref.yaw)
+        out = np.empty((len(ref.yaw), L.REF_DIM))
+        out[:, L.REF_POS:L.REF_POS + 3], out[:, L.REF_VEL:L.REF_VEL + 3] = ref.pos, ref.vel
+        out[:, L.REF_YAW], out[:, L.REF_PHASE] = ref.yaw, ref.phase
+        out[:, L.REF_COS], out[:, L.REF_SIN] = np.cos(ref.yaw), np.sin(ref.yaw)
         return out
 
     def _tabulate(self, rows: int) -> None:
@@ -231,37 +232,32 @@ class QuadCore:
         """The compiled step's arguments that are the core's own arrays (after the outputs);
         cached (building it cost 1 us per step), dropped when the reference table grows."""
         if self._held_args is None:
-            self._held_args = (self.state, self.packed, self.packed_all, self.vb, self.noise,
-                               self.draws, self._cursors, self.delay, self._lanes, self.ref,
-                               self._ends, self.tc, self.ec, self.rc, self._obs_lo,
-                               self._final_obs)
+            self._held_args = (self.state, self.packed, self.packed_all, self.episode,
+                               self.noise, self.draws, self._cursors, self.delay, self._lanes,
+                               self.ref, self._ends, self.task_consts, self.env_consts,
+                               self.start_consts, self._obs_lo, self._final_obs)
         return self._held_args
 
     def reference_now(self, i: int) -> tuple[np.ndarray, int]:
         """Vehicle i's reference position [m] and phase at its current time (from the table)."""
-        row = self.ref[0, min(int(self.vb[i, V_K]), self.ref.shape[1] - 1)]
-        return row[R_POS:R_POS + 3], int(row[R_PHASE])
+        row = self.ref[0, min(int(self.episode[i, L.EP_K]), self.ref.shape[1] - 1)]
+        return row[L.REF_POS:L.REF_POS + 3], int(row[L.REF_PHASE])
 
     # ---- views of the per-vehicle buffer --------------------------------------------------------
     @property
     def t(self) -> np.ndarray:
         """(N,) time of each vehicle's episode [s] (its reference index times dt)."""
-        return self.vb[:, V_K] * self.dt
+        return self.episode[:, L.EP_K] * self.dt
 
     @property
     def steps(self) -> np.ndarray:
         """(N,) steps taken in each vehicle's episode."""
-        return self.vb[:, V_STEPS].astype(np.int64)
+        return self.episode[:, L.EP_STEPS].astype(np.int64)
 
     @property
     def wind(self) -> np.ndarray:
         """(N, 3) mean wind force of each vehicle's episode, world [N]."""
-        return self.vb[:, V_WIND:V_WIND + 3]
-
-    @property
-    def err_avg(self) -> np.ndarray:
-        """(N, 3) the observation's moving average of the observed position error [m]."""
-        return self.vb[:, V_ERR_AVG:V_ERR_AVG + 3]
+        return self.episode[:, L.EP_WIND:L.EP_WIND + 3]
 
     def set_time(self, i: int, t: float, airborne: bool | None = None) -> None:
         """Put vehicle i at time t of the reference (rounded to the control grid).
@@ -270,22 +266,15 @@ class QuadCore:
         """
         k = int(round(t / self.dt))
         self._ensure_table(k + 1)
-        self.vb[i, V_K] = k
+        self.episode[i, L.EP_K] = k
         self._k_hi = max(self._k_hi, k)
         if airborne is not None:
-            self.vb[i, V_AIRBORNE] = float(airborne)
+            self.episode[i, L.EP_AIRBORNE] = float(airborne)
 
     # ---- spaces ------------------------------------------------------------------------------
     def obs_low(self) -> np.ndarray:
         """Lower bounds of the observation (the upper bounds are their negatives)."""
-        parts = [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, VEL_MAX), np.ones(9),
-                 np.full(3, RATE_MAX), np.ones(4), np.ones(2), np.full(3, POS_ERR_MAX)]
-        assert sum(map(len, parts)) == OBS_BASE_DIM  # what the compiled step writes first
-        for _ in self.task.preview_s:
-            parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.ones(2)]
-        if self.task.phase_obs:
-            parts += [np.ones(self.task.n_phases), np.full(3, POS_ERR_MAX), np.ones(2)]
-        return -np.concatenate(parts).astype(np.float32)
+        return obs_low(self.task)
 
     def action_bounds(self) -> tuple[float, float]:
         return (-1.0, 1.0) if self.action_type == "normalized" else (0.0, self.w_max)
@@ -373,10 +362,10 @@ class QuadCore:
         if not mask.any():
             return obs
         self._refill(mask)
-        kernels.restart(0, self.n, mask, False, self.state, self.packed, self.packed_all, self.vb,
-                        self.noise, self.draws, self._cursors, self.delay, self._lanes, self.ref,
-                        self._ends, self.ec, self.rc, self._obs_lo, obs, self._final_obs,
-                        self._final_state)
+        kernels.restart(0, self.n, mask, False, self.state, self.packed, self.packed_all,
+                        self.episode, self.noise, self.draws, self._cursors, self.delay,
+                        self._lanes, self.ref, self._ends, self.env_consts, self.start_consts,
+                        self._obs_lo, obs, self._final_obs, self._final_state)
         return obs
 
     # ---- step --------------------------------------------------------------------------------
@@ -386,14 +375,14 @@ class QuadCore:
         if max_steps is not None and (isinstance(max_steps, bool) or int(max_steps) != max_steps
                                       or max_steps < 1):
             raise ValueError(f"max_episode_steps must be a positive integer, got {max_steps!r}")
-        self.ec[E_MAX_STEPS] = 0 if max_steps is None else int(max_steps)
+        self.env_consts[L.E_MAX_STEPS] = 0 if max_steps is None else int(max_steps)
 
     def _new_outputs(self) -> tuple:
         """reward, terminated, truncated, info, counts, flags: empty arrays for one step."""
         n = self.n
         return (np.empty(n), np.empty(n, dtype=bool), np.empty(n, dtype=bool),
-                np.empty((INFO_DIM, n)), np.empty((COUNT_DIM, n), np.int64),
-                np.empty((FLAG_DIM, n), bool))
+                np.empty((L.INFO_DIM, n)), np.empty((L.COUNT_DIM, n), np.int64),
+                np.empty((L.FLAG_DIM, n), bool))
 
     def step(self, action: np.ndarray, mode: int = kernels.NO_RESET, fresh: bool = True,
              resetting: np.ndarray | None = None) -> StepResult:
@@ -409,7 +398,7 @@ class QuadCore:
         if self._pending.any():  # their buffered draws ran out: refilled, then restarted
             self.restart(self._pending, obs)
             if mode == kernels.NEXT_STEP:
-                outs[3][I_["t"], self._pending] = self.t[self._pending]
+                outs[3][L.INFO_ROW["t"], self._pending] = self.t[self._pending]
         return StepResult(obs, *outs, self._final_obs, final_state, self._pending)
 
     def _advance(self, action, mode: int = kernels.NO_RESET, fresh: bool = True,
@@ -425,7 +414,7 @@ class QuadCore:
             self._refill_blocks(self.noise, self.noise_idx, self._everyone, "standard_normal")
         self._k_hi += 1  # an upper bound of the reference rows this step reads
         if self._k_hi >= self.ref.shape[1]:  # recount: episodes that restarted need fewer
-            self._k_hi = int(self.vb[:, V_K].max()) + 1
+            self._k_hi = int(self.episode[:, L.EP_K].max()) + 1
             self._ensure_table(self._k_hi)
         obs = np.empty((self.n, self.obs_dim), np.float32)
         outs = self._new_outputs() if fresh else self._outs
@@ -445,14 +434,17 @@ class QuadCore:
     def info_dict(info: np.ndarray, counts: np.ndarray, flags: np.ndarray
                   ) -> dict[str, np.ndarray]:
         """{key: (N,) array} of every info key, views of the rows of a step's info arrays."""
-        out = dict(zip(FLOAT_KEYS, info, strict=True))
-        out.update(zip(INT_KEYS, counts, strict=True))
-        out.update(zip(BOOL_KEYS, flags, strict=True))
+        out = dict(zip(L.FLOAT_KEYS, info, strict=True))
+        out.update(zip(L.INT_KEYS, counts, strict=True))
+        out.update(zip(L.BOOL_KEYS, flags, strict=True))
         return out
 
     @staticmethod
     def info_row(info: np.ndarray, counts: np.ndarray, flags: np.ndarray, i: int) -> dict:
         """Vehicle i's info as numpy scalars (float64, int64, bool_), every key: the floats,
-        then the counts, then the flags (the layout's order)."""
-        return dict(zip(_ROW_KEYS, [*info[:, i], *counts[:, i], *flags[:, i]], strict=True))
-
+        then the counts, then the flags (the layout's order). Iterating a row makes the
+        scalars in C (unpacking one into a list first took twice as long)."""
+        out = dict(zip(L.FLOAT_KEYS, info[:, i], strict=True))
+        out.update(zip(L.INT_KEYS, counts[:, i], strict=True))
+        out.update(zip(L.BOOL_KEYS, flags[:, i], strict=True))
+        return out

@@ -1,7 +1,9 @@
-"""Array layouts shared by the compiled env step (`kernels`) and `QuadCore` (written once, here).
+"""Every array layout of the env step, written once: the compiled step (`kernels`), `QuadCore`
+and the baselines read their offsets here.
 
-Per-vehicle buffer `vb` (N, VB_DIM) float64: everything an episode carries besides the 17-value
-simulator state. Info arrays (floats, counts, flags): what each step reports.
+Per vehicle: the episode buffer (float64), a block of per-step noise and a block of reset draws.
+Per step: the observation and three info arrays. Constant vectors: the env's (`E_*`), the start
+distribution's (`S_*`) and the task's (`quad_env.tasks.checks.C_*`).
 """
 
 from __future__ import annotations
@@ -9,28 +11,57 @@ from __future__ import annotations
 from ..dynamics.layout import LANE_ROWS
 from ..tasks.checks import A_DIM
 
-# ---- per-vehicle buffer
-V_ERR_AVG = 0  # 0:3 moving average of the observed position error [m]
-V_GUST = 3  # 3:6 gust force, world [N]
-V_WIND = 6  # 6:9 mean wind force, world [N]
-V_SQ_ERR, V_MAX_ERR, V_MAX_HEAD, V_ENERGY, V_RETURN, V_TOUCHDOWN = 9, 10, 11, 12, 13, 14
-V_AIRBORNE, V_LANDED = 15, 16  # flags 1/0: climbed above the airborne height; has landed
-V_K, V_STEPS = 17, 18  # reference index k (t = k dt) and steps in this episode (integers)
-V_ACC = 19  # 19:23 the task's accumulators (quad_env.tasks.checks A_*)
-VB_DIM = V_ACC + A_DIM
+# ---- episode buffer `episode` (N, EP_DIM) float64: what an episode carries besides the
+# 17-value simulator state
+EP_ERR_AVG = 0  # 0:3 moving average of the observed position error [m]
+EP_GUST = 3  # 3:6 gust force, world [N]
+EP_WIND = 6  # 6:9 mean wind force, world [N]
+EP_SQ_ERR, EP_MAX_ERR, EP_MAX_HEAD, EP_ENERGY, EP_RETURN, EP_TOUCHDOWN = 9, 10, 11, 12, 13, 14
+EP_AIRBORNE, EP_LANDED = 15, 16  # flags 1/0: climbed above the airborne height; has landed
+EP_K, EP_STEPS = 17, 18  # reference index k (t = k dt) and steps in this episode (integers)
+EP_ACC = 19  # 19:23 the task's accumulators (quad_env.tasks.checks A_*)
+EP_DIM = EP_ACC + A_DIM
+
+# ---- per-step noise (N, NOISE_BLOCK, NOISE_DIM) standard normal, one row per step
+NOISE_GUST = 0  # 0:3 gust innovation
+NOISE_OBS_POS = 3  # 3:6 observed position
+NOISE_OBS_VEL = 6  # 6:9 observed velocity
+NOISE_OBS_RATE = 9  # 9:12 observed body rates
+NOISE_ROTOR = 12  # 12:16 actuator noise of rotors 1..4
+NOISE_DIM = 16
+
+# ---- reset draws (N, RESET_BLOCK, RESET_DRAWS) uniform in [0, 1), one row per reset
+DRAW_START = 0  # start time (row floor(draw * S_SPAN_STEPS) of the reference)
+DRAW_POS = 1  # 1:4 position offset
+DRAW_ATT = 4  # 4:7 roll, pitch, yaw offsets
+DRAW_VEL = 7  # 7:10 velocity offset
+DRAW_RATE = 10  # 10:13 body-rate offset
+DRAW_MASS, DRAW_INERTIA = 13, 14  # mass factor; 14:17 inertia factors
+DRAW_KT, DRAW_KM, DRAW_TAU = 17, 18, 19  # thrust, moment coefficient and motor lag factors
+DRAW_WIND = 20  # 20:22 mean wind magnitude and direction
+RESET_DRAWS = 22
 
 # ---- lane buffers (N / LANES, ENV_LANE_ROWS * LANES) float64: the dynamics' rows
-# (quad_env.dynamics.layout), then the env's own per step: the effort term's mean squared
-# action deviation
-X_EFFORT = LANE_ROWS
+# (quad_env.dynamics.layout), then the env's own per step
+LANE_EFFORT = LANE_ROWS  # the effort term's mean squared action deviation
 ENV_LANE_ROWS = LANE_ROWS + 1
 
 # ---- observation: the first OBS_BASE_DIM values are every task's (the env docstring's table),
-# then the task's own (Circle's previews, the Maneuver's phase and next target)
+# then the task's own (Circle's previews, the Maneuver's phase and next target). Offsets:
+OBS_POS_ERR = 0  # 0:3 position error, world [m]
+OBS_VEL = 3  # 3:6 velocity, world [m/s]
+OBS_VEL_ERR = 6  # 6:9 velocity error, world [m/s]
+OBS_ROT = 9  # 9:18 rotation matrix body to world, row-major
+OBS_RATES = 18  # 18:21 body angular rates [rad/s]
+OBS_ROTORS = 21  # 21:25 rotor speeds, 2 w / omega_max - 1
+OBS_YAW_ERR = 25  # 25:27 sin, cos of the yaw error
+OBS_ERR_AVG = 27  # 27:30 recent mean of the observed position error [m]
 OBS_BASE_DIM = 30
+# per preview time: reference minus own position 0:3, velocity 3:6, sin and cos of the yaw 6:8
+OBS_PREVIEW_DIM = 8
 
-# ---- reference tables: (1 + previews, K, REF_DIM), row k = the reference at t = k dt (+ h)
-R_POS, R_VEL, R_YAW, R_PHASE, R_COS, R_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
+# ---- reference tables (1 + previews, K, REF_DIM): row k = the reference at t = k dt (+ h)
+REF_POS, REF_VEL, REF_YAW, REF_PHASE, REF_COS, REF_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
 REF_DIM = 10
 
 # ---- info: three key-major arrays per step, one per value type (each key one contiguous row
@@ -52,17 +83,17 @@ FLOAT_KEYS = STEP_FLOAT_KEYS + SUMMARY_FLOAT_KEYS  # rows of each array: step ke
 INT_KEYS = STEP_INT_KEYS + SUMMARY_INT_KEYS
 BOOL_KEYS = STEP_BOOL_KEYS + SUMMARY_BOOL_KEYS
 INFO_DIM, COUNT_DIM, FLAG_DIM = len(FLOAT_KEYS), len(INT_KEYS), len(BOOL_KEYS)
-I_ = {k: j for keys in (FLOAT_KEYS, INT_KEYS, BOOL_KEYS) for j, k in enumerate(keys)}  # rows
+INFO_ROW = {k: j for keys in (FLOAT_KEYS, INT_KEYS, BOOL_KEYS) for j, k in enumerate(keys)}
 
-# ---- env constants vector `ec` (float64): time step, dynamics, action map, perturbations
+# ---- env constants `env_consts` (float64): time step, dynamics, action map, perturbations
 (E_DT, E_SUBSTEPS, E_INTEG, E_DRAG, E_W_HOVER, E_W_MAX, E_NORMALIZED, E_N_PREV, E_PHASE_OBS,
  E_N_PHASES, E_ERR_DECAY, E_KT_NOMINAL, E_BATTERY_WH, E_ACT_NOISE, E_GUST_STD, E_GUST_PHI,
  E_OBS_POS, E_OBS_VEL, E_OBS_RATE, E_NOISE, E_DELAY, E_MAX_STEPS) = range(22)
 E_DIM = 22  # E_MAX_STEPS: the vector env's time limit (0: none)
 
-# ---- reset constants vector `rc` (float64): start distribution and parameter mismatch
-(RC_POS_SPREAD, RC_VEL_SPREAD, RC_ATT_SPREAD, RC_RATE_SPREAD, RC_YAW_SPREAD, RC_ON_GROUND,
- RC_W_HOVER, RC_AIRBORNE_H, RC_RANDOMIZE, RC_MASS, RC_INERTIA, RC_KT, RC_KM, RC_TAU,
- RC_WIND, RC_HALF_SUBSTEP, RC_SPAN_STEPS) = range(17)
-RC_DIM = 17  # spreads are already scaled by the start_spread factor; RC_SPAN_STEPS: start rows
-# are floor(uniform draw * span_steps)
+# ---- start constants `start_consts` (float64): start distribution and parameter mismatch;
+# spreads are already scaled by the start_spread factor
+(S_POS_SPREAD, S_VEL_SPREAD, S_ATT_SPREAD, S_RATE_SPREAD, S_YAW_SPREAD, S_ON_GROUND,
+ S_W_HOVER, S_AIRBORNE_H, S_RANDOMIZE, S_MASS, S_INERTIA, S_KT, S_KM, S_TAU,
+ S_WIND, S_SUBSTEP_DT, S_SPAN_STEPS) = range(17)
+S_DIM = 17  # S_SUBSTEP_DT: dt / substeps [s]; S_SPAN_STEPS: start rows span, in steps

@@ -96,7 +96,7 @@ ENV_DOC = """
     | action_type | "normalized" | or "rotor_speed" (rad/s) |
     | start_spread | profile's | scale of the random start offsets, 0 to 10 |
     | random_start_time | False | start at a random time of the reference |
-    | render_mode | None | "rgb_array" (frames, `quad_env.rendering`) or "human" (live rerun viewer) |
+    | render_mode | None | "rgb_array" (frames, `quad_env.envs.rendering`) or "human" (live rerun viewer) |
     | render_size | (640, 480) | frame width and height [pixels] |
 
     ## Contracts
@@ -171,7 +171,7 @@ class QuadEnv(gym.Env):
         self._ended = False  # terminated: step again only after reset
         self._view = None
         if self.render_mode is not None:
-            from ..rendering import EpisodeView
+            from .rendering import EpisodeView
 
             self._view = EpisodeView(self.core, 0, self.render_mode, render_size)
 
@@ -295,7 +295,7 @@ class QuadVectorEnv(VectorEnv):
         self._all = np.ones(self.num_envs, dtype=bool)
         self._views = []
         if self.render_mode is not None:
-            from ..rendering import EpisodeView
+            from .rendering import EpisodeView
 
             idx = [int(i) for i in np.atleast_1d(render_envs)]
             bad = [i for i in idx if not 0 <= i < self.num_envs]

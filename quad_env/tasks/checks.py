@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 
-from numba import njit
+from ..compilation import inline
 
 
 HOVER, CIRCLE, MANEUVER = 0, 1, 2
@@ -40,17 +40,15 @@ C_PAD_TOL, C_TD_SPEED_MAX, C_TD_TILT_MAX, C_CRASH_TILT = 19, 20, 21, 22
 C_PH_LINE1, C_PH_LINE2, C_T_STOP1_END, C_T_STOP2_END, C_T_HOLD2_END, C_T_REF_LAND = range(23, 29)
 C_DIM = 29
 
-# inlined into the env step by LLVM; no reference counting (the env step's arrays, held by it)
-jit = njit(cache=True, error_model="numpy", forceinline=True, _nrt=False)
 
 
-@jit
+@inline
 def tilt_of(r22):
     """Angle between body z and world z [rad] from the rotation matrix entry R[2, 2]."""
     return math.acos(min(max(r22, -1.0), 1.0))
 
 
-@jit
+@inline
 def touchdown_is_crash(c, touch, r22, airborne):
     """A touchdown (speed `touch`, NaN if none) that ends the episode as a crash."""
     if math.isnan(touch):
@@ -60,7 +58,7 @@ def touchdown_is_crash(c, touch, r22, airborne):
     return airborne and (touch > c[C_HARD_LANDING] or tilt_of(r22) > c[C_CRASH_TILT])
 
 
-@jit
+@inline
 def landing_quality(c, pos, touch, r22):
     """(success flag, quality in [0, 1]) of a Maneuver touchdown with vertical speed `touch`."""
     if math.isnan(touch):
@@ -75,7 +73,7 @@ def landing_quality(c, pos, touch, r22):
     return ok, quality
 
 
-@jit
+@inline
 def check_step(c, acc, t, dt, pos, vel, yaw_err, heading, e_pos, phase):
     """Update one vehicle's accumulators `acc` (its row of the env buffer) with one step.
 
@@ -112,7 +110,7 @@ def check_step(c, acc, t, dt, pos, vel, yaw_err, heading, e_pos, phase):
         acc[A_OK] = 0.0
 
 
-@jit
+@inline
 def success(c, acc, crashed, landed, t):
     """Success flag if the episode ended now (`crashed`: terminated other than by landing)."""
     ok = acc[A_OK] > 0.5

@@ -111,11 +111,6 @@ class VehicleParams:
         """(4, 4) inverse of `mixer`: omega^2 = mixer_inverse @ [T, tau_x, tau_y, tau_z]."""
         return np.linalg.inv(self.mixer)
 
-    @property
-    def inertia_matrix(self) -> np.ndarray:
-        """diag(inertia) [kg m^2]."""
-        return np.diag(self.inertia)
-
     def replace(self, **changes) -> VehicleParams:
         """A copy with some fields changed (dataclasses.replace)."""
         return dataclasses.replace(self, **changes)

@@ -9,23 +9,9 @@ from pathlib import Path
 import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
-from .evaluation import run_episodes
-from .learned import MODEL, NORM, LearnedAgent
-
-
-def save_run_state(model, folder: Path, replay_buffer: bool = False) -> None:
-    """Model, normalisation stats (and the SAC replay buffer when asked) into `folder`."""
-    folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / ("tmp_" + MODEL)
-    model.save(tmp)
-    tmp.replace(folder / MODEL)  # atomic: an interrupt never leaves half a model
-    venv = model.get_vec_normalize_env()
-    if venv is not None:
-        tmp = folder / ("tmp_" + NORM)
-        venv.save(tmp)
-        tmp.replace(folder / NORM)
-    if replay_buffer and hasattr(model, "save_replay_buffer"):
-        model.save_replay_buffer(folder / "replay_buffer.pkl")
+from agents import runs
+from agents.evaluation.episodes import run_episodes
+from agents.learned import LearnedAgent
 
 
 class SuccessEval(BaseCallback):
@@ -51,16 +37,14 @@ class SuccessEval(BaseCallback):
         self.best = (-np.inf, -np.inf)
         self.last_eval = 0
         self.last_success = float("nan")
-        self.csv = self.run_dir / "evaluations.csv"
+        self.csv = self.run_dir / runs.EVALUATIONS
 
     def _on_training_start(self):
         self.t0 = time.time()
         self.last_eval = self.num_timesteps
-        best_file = self.run_dir / "best" / "score.txt"
-        if best_file.is_file():  # resumed: keep the best of the earlier part
-            a, b, *kind = best_file.read_text().split()
-            # a file of the RMSE tie-break: its success rate stands, any return beats it
-            self.best = (float(a), float(b) if kind == ["return"] else -np.inf)
+        best = runs.read_best_score(self.run_dir)
+        if best is not None:  # resumed: keep the best of the earlier part
+            self.best = best
         elif self.at_start:
             self.evaluate()
 
@@ -98,12 +82,12 @@ class SuccessEval(BaseCallback):
             w.writerow(row)
         if score > self.best:
             self.best = score
-            save_run_state(self.model, self.run_dir / "best")
-            (self.run_dir / "best" / "score.txt").write_text(f"{score[0]} {score[1]} return")
+            runs.save_run_state(self.model, self.run_dir / runs.BEST)
+            runs.write_best_score(self.run_dir, score)
         if self.verbose:
             print(row)
         if self.on_eval is not None:
-            self.on_eval(dict(row, success=self.last_success, ret=score[1],
+            self.on_eval(dict(row, success=self.last_success, episode_return=score[1],
                               pos_rmse=float(np.mean(rmses))))
         return row
 
@@ -122,7 +106,7 @@ class Checkpoint(BaseCallback):
     def _on_step(self) -> bool:
         if self.num_timesteps - self.last >= self.freq:
             self.last = self.num_timesteps
-            save_run_state(self.model, self.run_dir, self.replay_buffer)
+            runs.save_run_state(self.model, self.run_dir, self.replay_buffer)
         return True
 
 

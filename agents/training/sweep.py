@@ -12,13 +12,13 @@ to run a sweep). A search space is a YAML mapping from config keys (dotted for n
     a plain value             fixed for every trial
 
 Every key and every value a spec can produce is checked against the config block of the
-algorithm and env (`agents.config.validate`) before Ray starts. Seeds are crossed with the
+algorithm and env (`agents.training.config.validate`) before Ray starts. Seeds are crossed with the
 space's samples: `--seeds 0-4 --num-samples 8` is 40 trials.
 
 Each trial writes the run folder that train.py writes (under its trial directory) and reports
 every evaluation to Tune: `success` (the mean of the evaluated profiles), `success_<profile>`,
-`return`, `pos_rmse`, `timesteps`, `wall_s`, `trial_s`; ASHA stops weak trials on `score`, the
-success rate with ties broken by the return (as train.py picks `best/`). Results
+`episode_return`, `pos_rmse`, `timesteps`, `wall_s`, `trial_s`; ASHA stops weak trials on
+`score`, the success rate with ties broken by the return (as train.py picks `best/`). Results
 (`--out`): `results.csv` and `results.md` (one row per configuration: success over the seeds,
 RMSE, wall-clock, env steps), `trials.csv` (one row per trial, its error if it failed),
 `best.yaml` (the best configuration as a block for `configs/`) and `trials.png` (every trial's
@@ -40,11 +40,13 @@ from pathlib import Path
 import numpy as np
 import yaml
 
+from agents import runs
+
 from . import config as cfg
 
 SPECS = ("choice", "grid", "uniform", "loguniform", "randint")
 EXPERIMENT = "sweep"  # Tune's experiment folder inside --out
-METRICS = ("success", "return", "pos_rmse", "timesteps", "wall_s", "trial_s")
+TRIAL_METRICS = ("success", "episode_return", "pos_rmse", "timesteps", "wall_s", "trial_s")
 SCORE_TIE = 1e-7  # returns stay below 1e5: the return only orders trials of equal success
 
 
@@ -156,27 +158,27 @@ def to_tune(space: dict) -> dict:
 
 
 def _trial(config: dict, *, algo: str, env_id: str, n_timesteps: int | None,
-           runs: str) -> None:
+           runs_root: str) -> None:
     """One Tune trial: a training run in runs/<trial id> reporting every evaluation (see the
     module docstring); a trial restarted by --resume resumes its run from its checkpoint."""
     from ray import tune
 
-    from .training import train
+    from .trainer import train
 
     t0 = time.time()
     params = dict(config["params"])
-    run_dir = Path(runs) / tune.get_context().get_trial_id()
+    run_dir = Path(runs_root) / tune.get_context().get_trial_id()
 
     def report(row: dict) -> None:
         # Tune's metric: the success rate, ties broken by the return (as train.py's best/)
-        metrics = {"score": row["success"] + row["ret"] * SCORE_TIE, "success": row["success"],
-                   "return": row["ret"],
+        metrics = {"score": row["success"] + row["episode_return"] * SCORE_TIE,
+                   "success": row["success"], "episode_return": row["episode_return"],
                    "pos_rmse": row["pos_rmse"], "timesteps": row["timesteps"],
                    "wall_s": row["wall_s"], "trial_s": round(time.time() - t0, 1)}
         metrics |= {k: v for k, v in row.items() if k.startswith("success_")}
         tune.report(metrics)
 
-    if (run_dir / "model.zip").is_file():
+    if (run_dir / runs.MODEL).is_file():
         train(resume=run_dir, n_timesteps=n_timesteps, threads=1, progress=False,
               argv=["train.py", "--resume", str(run_dir)], on_eval=report)
         return
@@ -191,7 +193,7 @@ def _trial(config: dict, *, algo: str, env_id: str, n_timesteps: int | None,
 def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
         num_samples: int = 1, n_timesteps: int | None = None, scheduler: str = "none",
         cpus_per_trial: float = 1.0, address: str | None = None, resume: bool = False) -> dict:
-    """Run (or resume) the sweep into `out`; returns the summary (see `summarize`)."""
+    """Run (or resume) the sweep into `out`; returns the summary (see `summarize_trials`)."""
     import ray
     from ray import tune
 
@@ -207,7 +209,7 @@ def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
     total = n_timesteps or block["n_timesteps"]
     trainable = tune.with_resources(
         tune.with_parameters(_trial, algo=algo, env_id=env_id, n_timesteps=n_timesteps,
-                             runs=str(out / "runs")),
+                             runs_root=str(out / "runs")),
         {"cpu": cpus_per_trial})
     sched = None
     if scheduler == "asha":
@@ -246,20 +248,20 @@ def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
         ray.shutdown()
     if n_timesteps:
         block["n_timesteps"] = n_timesteps
-    summary = summarize(results, algo, env_id, block, out, statuses)
+    summary = summarize_trials(results, algo, env_id, block, out, statuses)
     summary["wall_clock_s"] = round(time.time() - t0, 1)
     return summary
 
 
-def _final(result, runs: Path, statuses: dict[str, str]) -> dict | None:
+def _final(result, runs_root: Path, statuses: dict[str, str]) -> dict | None:
     """A trial's last reported metrics, its config, and its status: done, stopped (by ASHA),
     error (with the error's last line), or unfinished (interrupted); None if never started."""
     if result.config is None:
         return None
     m = result.metrics or {}
     trial_id = m.get("trial_id") or "_".join(Path(result.path).name.split("_")[2:4])
-    run = runs / trial_id
-    meta = run / "meta.json"
+    run = runs_root / trial_id
+    meta = run / runs.META
     status = json.loads(meta.read_text()).get("status", "?") if meta.is_file() else "?"
     tune_status = statuses.get(trial_id, "")
     if result.error or tune_status == "ERROR":
@@ -270,13 +272,13 @@ def _final(result, runs: Path, statuses: dict[str, str]) -> dict | None:
            "params": json.dumps(result.config["params"], sort_keys=True), "status": status,
            "error": "" if result.error is None else str(result.error).strip().splitlines()[-1]}
     for k, v in m.items():
-        if k in METRICS or k.startswith("success_"):
+        if k in TRIAL_METRICS or k.startswith("success_"):
             row[k] = v
     row["run_dir"] = str(run)
     return row
 
 
-def summarize(results, algo: str, env_id: str, block: dict, out: Path,
+def summarize_trials(results, algo: str, env_id: str, block: dict, out: Path,
               statuses: dict[str, str]) -> dict:
     """Tables per trial and per configuration, the best configuration, the figure;
     `statuses`: Tune's status of each trial id (TERMINATED, ERROR, or not finished)."""
@@ -289,13 +291,15 @@ def summarize(results, algo: str, env_id: str, block: dict, out: Path,
         ok = [t for t in ts if "success" in t]
         row = {"params": params, "trials": len(ts), "errors": sum(t["status"] == "error"
                                                                   for t in ts)}
-        for key in sorted({k for t in ok for k in t if k in METRICS or k.startswith("success")}):
+        keys = {k for t in ok for k in t if k in TRIAL_METRICS or k.startswith("success")}
+        for key in sorted(keys):
             vals = np.array([t[key] for t in ok if key in t], float)
             row[key + "_mean"] = float(vals.mean()) if vals.size else math.nan
             row[key + "_std"] = float(vals.std()) if vals.size else math.nan
         rows.append(row)
     rows.sort(key=lambda r: (-np.nan_to_num(r.get("success_mean", -1), nan=-1),
-                             -np.nan_to_num(r.get("return_mean", -np.inf), nan=-np.inf)))
+                             -np.nan_to_num(r.get("episode_return_mean", -np.inf),
+                                            nan=-np.inf)))
     _write_csv(out / "trials.csv", trials)
     _write_csv(out / "results.csv", rows)
     (out / "results.md").write_text(markdown(rows, algo, env_id))

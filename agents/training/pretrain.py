@@ -51,11 +51,11 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
     with `transitions`, also the per-step arrays (steps, n_envs, ...) of a replay buffer: obs,
     next obs (the final one where an episode ended), executed action, reward, terminated,
     truncated. With `frame_stack` k, the observations are the policy's: the last k side by
-    side (`agents.history`); the analytic agent flies on the current one."""
+    side (`agents.learned.history`); the analytic agent flies on the current one."""
     import gymnasium as gym
 
-    from .analytic import AGENTS
-    from .history import FrameStack
+    from agents.baselines import AGENTS
+    from agents.learned.history import FrameStack
 
     venv = gym.make_vec(env_id, num_envs=n_envs, vectorization_mode="vector_entry_point",
                         autoreset_mode="same_step", max_episode_steps=max_episode_steps,

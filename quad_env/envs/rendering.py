@@ -12,7 +12,7 @@
   static scene is drawn once per env. Why Pillow: it ships with matplotlib (no new
   dependency), draws without a display, and a frame costs a few milliseconds
   (`benchmarks/bench_render.py`); matplotlib's own 3D axes took tens of milliseconds.
-- "human": the same episode streamed live to a spawned rerun viewer (`quad_env.recording`'s
+- "human": the same episode streamed live to a spawned rerun viewer (`quad_env.envs.recording`'s
   entities). Where no viewer can start (no display), a warning says so once and the
   episode runs on without rendering.
 """
@@ -28,8 +28,8 @@ from pathlib import Path
 
 import numpy as np
 
-from .dynamics.layout import POS, QUAT, ROTOR
-from .rotations import quat_to_rotmat
+from ..dynamics.layout import POS, QUAT, ROTOR
+from ..rotations import quat_to_rotmat
 
 SUPERSAMPLE = 2
 TRAIL_MAX = 3000  # points of the flown path kept (60 s at 50 Hz)
@@ -383,8 +383,8 @@ class EpisodeView:
     def _live_fail(self, why: str) -> None:
         self._live_failed = True
         warnings.warn(f"render_mode='human': {why}; the episode runs on without rendering "
-                      "(use render_mode='rgb_array' for frames, or quad_env.recording for .rrd "
-                      "files)", stacklevel=4)
+                      "(use render_mode='rgb_array' for frames, or quad_env.envs.recording for "
+                      ".rrd files)", stacklevel=4)
 
     def _live_step(self) -> None:
         import rerun as rr

@@ -2,7 +2,7 @@
 
 `write_rrd(log, path, ...)` writes one episode from its per-step arrays (the keys of
 `EPISODE_KEYS`, as `EpisodeLog.arrays()` gives them; `RerunRecorder` and
-`agents.evaluation` keep one per recorded episode) with its own
+`agents.evaluation.episodes` keep one per recorded episode) with its own
 `rerun.RecordingStream` (never the global one), columnar (`send_columns`), so a 6000-step
 episode takes a fraction of a second. Open a file with `rerun path/to/episode.rrd`.
 
@@ -31,10 +31,10 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 
-from . import energy
-from .dynamics.layout import OMEGA, POS, QUAT, ROTOR, VEL
-from .envs.core import REWARD_KEYS
-from .rotations import quat_to_euler_zyx
+from .. import energy
+from ..dynamics.layout import OMEGA, POS, QUAT, ROTOR, VEL
+from ..rotations import quat_to_euler_zyx
+from .layout import REWARD_KEYS
 
 @dataclass
 class EpisodeLog:

@@ -16,6 +16,7 @@ from pathlib import Path
 import yaml
 
 import quad_env
+from agents.learned.activations import ACTIVATIONS
 
 ALGOS = ("ppo", "sac")
 
@@ -30,8 +31,9 @@ BLOCK_KEYS = {
     "policy_kwargs": ((dict,), "net_arch, activation_fn (name), log_std_init, ..."),
     "eval": ((dict,), "evaluation during training, keys in EVAL_KEYS"),
     "checkpoint_freq": ((int, float), "environment steps between checkpoints"),
-    "pretrain": ((dict,), "behaviour-cloning warm start, keys in agents.pretrain.PRETRAIN_KEYS"),
-    "frame_stack": ((int,), "the policy sees the last k observations (agents/history.py)"),
+    "pretrain": ((dict,), "behaviour-cloning warm start, keys in "
+                          "agents.training.pretrain.PRETRAIN_KEYS"),
+    "frame_stack": ((int,), "the policy sees the last k observations (agents/learned/history.py)"),
 }
 EVAL_KEYS = {
     "freq": ((int, float), "environment steps between evaluations"),
@@ -40,7 +42,6 @@ EVAL_KEYS = {
 }
 NORMALIZE_KEYS = {"norm_obs": (bool,), "norm_reward": (bool,), "clip_obs": (int, float),
                   "clip_reward": (int, float), "gamma": (float,), "epsilon": (float,)}
-ACTIVATIONS = ("tanh", "relu", "elu", "leaky_relu", "silu")
 POLICY_KEYS = ("net_arch", "activation_fn", "log_std_init", "ortho_init", "squash_output",
                "use_expln", "full_std", "share_features_extractor", "n_critics",
                "optimizer_kwargs", "normalize_images")
@@ -54,7 +55,7 @@ RANGES = {"learning_rate": (0.0, None, True), "gamma": (0.0, 1.0, False),
           "n_steps": (1, None, False), "n_epochs": (1, None, False), "tau": (0.0, 1.0, True),
           "buffer_size": (1, None, False), "learning_starts": (0, None, False),
           "gradient_steps": (-1, None, False), "target_kl": (0.0, None, True)}
-DEFAULT_CONF_DIR = Path(__file__).resolve().parent.parent / "configs"
+DEFAULT_CONF_DIR = Path(__file__).resolve().parents[2] / "configs"
 
 
 class ConfigError(ValueError):
@@ -188,7 +189,7 @@ def _check_hyperparameter(algo: str, key: str, value, where: str):
 
 
 def _check_pretrain(spec: dict | None, where: str) -> None:
-    from .analytic import AGENTS
+    from agents.baselines import AGENTS
     from .pretrain import PRETRAIN_KEYS
 
     for key, value in (spec or {}).items():

@@ -1,8 +1,7 @@
 """Trained SB3 policies as agents: a model plus its observation-normalisation statistics.
 
-A run folder (written by `train.py`) holds `config.yaml` (algo, env id, the resolved block),
-`model.zip` and `vecnormalize.pkl` (latest), and `best/` (the same for the best evaluation).
-`LearnedAgent.load` takes a run folder or a model file inside one and prefers `best/`.
+`LearnedAgent.load` takes a run folder (`agents.runs`) or a model file inside one and prefers
+`best/`.
 """
 
 from __future__ import annotations
@@ -12,70 +11,13 @@ import zipfile
 from pathlib import Path
 
 import numpy as np
-import yaml
+from agents import runs
 
 from .history import FrameStack, check_frame_stack, stacked_space
-
-MODEL, NORM, CONFIG, META = "model.zip", "vecnormalize.pkl", "config.yaml", "meta.json"
-BEST = "best"
-
+from .numpy_actor import numpy_actor
 
 class AgentLoadError(ValueError):
     """A model file that is missing, corrupt, or made for another env."""
-
-
-ACTIVATIONS = {"Tanh": np.tanh, "ReLU": lambda x: np.maximum(x, 0.0),
-               "ELU": lambda x: np.where(x > 0, x, np.expm1(np.minimum(x, 0.0))),
-               "LeakyReLU": lambda x: np.where(x > 0, x, 0.01 * x),
-               "SiLU": lambda x: x / (1.0 + np.exp(-x))}
-
-
-def numpy_actor(model):
-    """The deterministic action of an SB3 `MlpPolicy` as float32 numpy layers, or None for any
-    other policy: PPO's Gaussian mean clipped to the action bounds, SAC's squashed mean
-    rescaled to them (what `model.predict(obs, deterministic=True)` returns, within float32
-    rounding). One pass over 16 observations takes ~20 us against ~300 us for SB3's `predict`
-    (torch dispatch and the distribution objects), which is most of an evaluation's time. The
-    arrays are views of the torch parameters, so they follow training."""
-    from stable_baselines3.common.distributions import DiagGaussianDistribution
-    from stable_baselines3.common.policies import ActorCriticPolicy
-    from stable_baselines3.common.torch_layers import FlattenExtractor
-    from stable_baselines3.sac.policies import SACPolicy
-
-    policy = model.policy
-    if isinstance(policy, ActorCriticPolicy):
-        if (type(policy.action_dist) is not DiagGaussianDistribution or policy.squash_output
-                or not isinstance(policy.pi_features_extractor, FlattenExtractor)):
-            return None
-        modules, squash = [*policy.mlp_extractor.policy_net, policy.action_net], False
-    elif isinstance(policy, SACPolicy):
-        actor = policy.actor
-        if actor.use_sde or not isinstance(actor.features_extractor, FlattenExtractor):
-            return None
-        modules, squash = [*actor.latent_pi, actor.mu], True
-    else:
-        return None
-    layers = []
-    for m in modules:
-        name = type(m).__name__
-        if name == "Linear":
-            layers.append((m.weight.detach().numpy().T, m.bias.detach().numpy()))
-        elif name in ACTIVATIONS and (name != "LeakyReLU" or m.negative_slope == 0.01):
-            layers.append(ACTIVATIONS[name])
-        else:
-            return None
-    low = model.action_space.low.astype(np.float32)
-    high = model.action_space.high.astype(np.float32)
-
-    def act(obs: np.ndarray) -> np.ndarray:
-        x = obs.reshape(-1, obs.shape[-1]).astype(np.float32, copy=False)
-        for layer in layers:
-            x = layer(x) if callable(layer) else x @ layer[0] + layer[1]
-        if squash:
-            return low + 0.5 * (np.tanh(x) + 1.0) * (high - low)
-        return np.clip(x, low, high)
-
-    return act
 
 
 class LearnedAgent:
@@ -124,26 +66,17 @@ class LearnedAgent:
     def load(cls, path: str | Path, env_id: str | None = None, name: str | None = None,
              prefer_best: bool = True) -> LearnedAgent:
         """From a run folder or a model .zip; `env_id` given: refuse a model for another env."""
-        from .config import algo_class
+        from agents.training.config import ALGOS, algo_class
 
-        path = Path(path)
-        if path.is_dir():
-            folder = path / BEST if prefer_best and (path / BEST / MODEL).is_file() else path
-            model_path = folder / MODEL
-            run_dir = path.parent if path.name == BEST and not (path / CONFIG).is_file() else path
-        else:
-            model_path = path
-            run_dir = path.parent.parent if path.parent.name == BEST else path.parent
+        model_path, run_dir = runs.model_location(Path(path), prefer_best)
         if not model_path.is_file():
             raise AgentLoadError(f"no model file at {str(model_path)!r} (expected a run folder "
-                                 f"with {MODEL} or a .zip)")
-        conf = {}
-        if (run_dir / CONFIG).is_file():
-            conf = yaml.safe_load((run_dir / CONFIG).read_text()) or {}
+                                 f"with {runs.MODEL} or a .zip)")
+        conf = runs.read_config(run_dir)
         trained_for = conf.get("env_id")
         if env_id is not None and trained_for is not None and trained_for != env_id:
             raise AgentLoadError(f"{model_path} was trained for {trained_for!r}, not {env_id!r}")
-        algos = [conf["algo"]] if "algo" in conf else ["ppo", "sac"]
+        algos = [conf["algo"]] if "algo" in conf else list(ALGOS)
         if not zipfile.is_zipfile(model_path):
             raise AgentLoadError(f"{model_path} is not a valid SB3 model file (not a zip)")
         model, errors = None, []
@@ -155,7 +88,7 @@ class LearnedAgent:
                 errors.append(f"{algo}: {exc}")
         if model is None:
             raise AgentLoadError(f"{model_path} could not be loaded: {'; '.join(errors)}")
-        norm_path = model_path.parent / NORM
+        norm_path = model_path.parent / runs.NORM
         obs_norm = None
         if (conf.get("config") or {}).get("normalize") and not norm_path.is_file():
             raise AgentLoadError(f"{model_path} was trained on normalised observations but "

@@ -17,7 +17,7 @@ from gymnasium.vector import AutoresetMode
 import quad_env  # noqa: F401  (registers the ids)
 
 from quad_env.envs.layout import REWARD_KEYS, SUMMARY_KEYS
-from quad_env.recording import EpisodeLog
+from quad_env.envs.recording import EpisodeLog
 
 
 @dataclass

@@ -1,0 +1,132 @@
+"""The closed-loop baseline: feed-forward plus geometric SE(3) feedback on a Kalman estimate."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from quad_env.envs import layout as L
+
+from .base import AnalyticAgent
+from .flatness import flat_inputs, rotor_speeds_for, vee
+
+def steady_kalman_gain(dt: float, sigma_p: float, sigma_v: float, sigma_a: float,
+                       sigma_d: float, iterations: int = 2000) -> np.ndarray:
+    """Steady-state Kalman gain (3, 2) of one axis with states [position error, velocity error,
+    disturbance acceleration], measured position and velocity errors [m, m/s] with noise
+    sigma_p, sigma_v, input-acceleration noise sigma_a [m/s^2] and a random-walk disturbance
+    of sigma_d [m/s^2 per sqrt(s)]."""
+    a = np.array([[1.0, dt, 0.5 * dt**2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
+    h = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
+    g = np.array([0.5 * dt**2, dt, 0.0])
+    q = np.outer(g, g) * sigma_a**2 + np.diag([0.0, 0.0, sigma_d**2 * dt])
+    r = np.diag([sigma_p**2, sigma_v**2])
+    p = np.eye(3)
+    for _ in range(iterations):
+        p = a @ p @ a.T + q
+        k = p @ h.T @ np.linalg.inv(h @ p @ h.T + r)
+        p = (np.eye(3) - k @ h) @ p
+    return k
+
+
+class FeedbackAgent(AnalyticAgent):
+    """Feed-forward plus the geometric SE(3) tracking controller of Lee, Leok and McClamroch
+    (2010) on the observation, with a disturbance observer.
+
+        F = m (a_d + g e_z - d) - k_x e_x - k_v e_v,   T = F . R e_z
+        R_c from F and the reference yaw (as in `agents.baselines.flatness`)
+        e_R = vee(R_c^T R - R^T R_c) / 2,   e_w = w - R^T R_c w_c
+        M = -k_R e_R - k_w e_w + w x J w - J (w^ R^T R_c w_c - R^T R_c w_c')
+
+    with w_c, w_c' the flat rates and angular accelerations of the reference (the usual
+    simplification of Lee's exact derivatives of R_c). e_x, e_v and the disturbance
+    acceleration d come from a steady-state Kalman filter per world axis on the observed
+    position and velocity errors, driven by the commanded feedback acceleration: d takes up
+    what the nominal model lacks (mass and thrust-coefficient mismatch, wind, gusts, drag) and
+    removes their steady offsets, the job an integral does in Lee's later robust versions and
+    in flight stacks, while the filter keeps sensor noise out of the loop (it decides the
+    touchdown speed of the landing). Filter design values (a designer's datasheet numbers, not
+    read from the env's profile): sensor noise 5 mm and 1 cm/s, input noise 0.5 m/s^2 (the
+    attitude loop's lag makes the achieved acceleration differ from the commanded one),
+    disturbance random walk 0.3 m/s^2 per sqrt(s).
+    Gains come from the vehicle, not from tuning per episode: per attitude axis
+    k_R = J w_att^2, k_w = 2 zeta J w_att; position k_x = m w_pos^2, k_v = 2 m w_pos (critically
+    damped). Defaults w_att = 12 rad/s (below the 20 rad/s motor pole and the 50 Hz control
+    rate), zeta = 0.9, w_pos = 2.5 rad/s horizontally (a factor 5 below the attitude loop) and
+    `w_pos_z` = 4 rad/s vertically (thrust acts directly, no attitude loop in between).
+    Reads from the observation: position error, velocity error, R, body rates and measured
+    rotor speeds (for the lag compensation).
+    """
+
+    name = "feedback"
+    SENSOR = {"sigma_p": 0.005, "sigma_v": 0.01, "sigma_a": 0.5, "sigma_d": 0.3}
+
+    def __init__(self, reference, params, dt, action_map, start_on_ground=False, *,
+                 w_att: float = 12.0, zeta_att: float = 0.9, w_pos: float = 2.5,
+                 w_pos_z: float = 4.0):
+        super().__init__(reference, params, dt, action_map, start_on_ground)
+        self.w_att, self.zeta_att, self.w_pos, self.w_pos_z = w_att, zeta_att, w_pos, w_pos_z
+        inertia = np.asarray(params.inertia)
+        self.k_r = inertia * w_att**2
+        self.k_w = 2.0 * zeta_att * inertia * w_att
+        m, w = params.mass, np.array([w_pos, w_pos, w_pos_z])
+        self.k_x, self.k_v = m * w**2, 2.0 * m * w
+        self.gain = steady_kalman_gain(dt, **self.SENSOR)
+        self.d_max = 0.3 * params.gravity  # the observer's disturbance bound [m/s^2]
+
+    def options(self):
+        return {"w_att": self.w_att, "zeta_att": self.zeta_att, "w_pos": self.w_pos,
+                "w_pos_z": self.w_pos_z}
+
+    def estimate(self, obs, st, fresh):
+        """Kalman update of [e_p, e_v, d] (state columns 5:14, per axis) from this
+        observation; the prediction used the previous feedback acceleration (columns 14:17)."""
+        dt = self.dt
+        e_p, e_v, d, u = st[:, 5:8], st[:, 8:11], st[:, 11:14], st[:, 14:17]
+        z_p = obs[:, L.OBS_POS_ERR:L.OBS_POS_ERR + 3]
+        z_v = obs[:, L.OBS_VEL_ERR:L.OBS_VEL_ERR + 3]
+        acc = u + d
+        p_pred = e_p + e_v * dt + 0.5 * acc * dt**2
+        v_pred = e_v + acc * dt
+        r_p, r_v = z_p - p_pred, z_v - v_pred
+        k = self.gain
+        e_p[:] = p_pred + k[0, 0] * r_p + k[0, 1] * r_v
+        e_v[:] = v_pred + k[1, 0] * r_p + k[1, 1] * r_v
+        d[:] = np.clip(d + k[2, 0] * r_p + k[2, 1] * r_v, -self.d_max, self.d_max)
+        e_p[fresh], e_v[fresh], d[fresh] = z_p[fresh], z_v[fresh], 0.0
+        return e_p, e_v, d
+
+    def commands(self, obs, t_k, st):
+        measured = (obs[:, L.OBS_ROTORS:L.OBS_ROTORS + 4] + 1.0) * 0.5 * self.params.omega_max
+        e_p, e_v, d = self.estimate(obs, st, t_k == 0.0)
+        feedback_acc = -d - (self.k_x * e_p + self.k_v * e_v) / self.params.mass
+        st[:, 14:17] = feedback_acc  # the input of the next prediction
+        return self.lag_command(self.rotor_targets(obs, t_k, feedback_acc), measured)
+
+    def step_quantities(self, ks):
+        ref = self.reference.sample(ks * self.dt + self.lead)
+        ff = flat_inputs(ref, self.params)
+        yc = np.stack([-np.sin(ref.yaw), np.cos(ref.yaw), np.zeros_like(ref.yaw)], axis=1)
+        return {"acc": ref.acc, "y_c": yc, "omega_b": ff.omega_b, "domega_b": ff.domega_b}
+
+    def rotor_targets(self, obs, t_k, feedback_acc):
+        p = self.params
+        rot = obs[:, L.OBS_ROT:L.OBS_ROT + 9].reshape(-1, 3, 3)
+        omega = obs[:, L.OBS_RATES:L.OBS_RATES + 3]
+        ff = self.table(np.rint(t_k / self.dt))
+        force = p.mass * (ff["acc"] + np.array([0.0, 0.0, p.gravity]) + feedback_acc)
+        thrust = np.einsum("ni,ni->n", force, rot[:, :, 2])
+        zc = force / np.linalg.norm(force, axis=1, keepdims=True)
+        yc = ff["y_c"]
+        xc = np.cross(yc, zc)
+        xc /= np.linalg.norm(xc, axis=1, keepdims=True)
+        rc = np.stack([xc, np.cross(zc, xc), zc], axis=2)
+        rt = np.transpose(rot, (0, 2, 1))
+        rel = rt @ rc  # R^T R_c
+        e_r = 0.5 * vee(np.transpose(rel, (0, 2, 1)) - rel)
+        w_c = np.einsum("nij,nj->ni", rel, ff["omega_b"])
+        dw_c = np.einsum("nij,nj->ni", rel, ff["domega_b"])
+        e_w = omega - w_c
+        inertia = np.asarray(p.inertia)
+        torque = (-self.k_r * e_r - self.k_w * e_w + np.cross(omega, omega * inertia)
+                  - inertia * (np.cross(omega, w_c) - dw_c))
+        return rotor_speeds_for(p, np.maximum(thrust, 0.0), torque)

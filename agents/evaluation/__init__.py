@@ -1,0 +1,1 @@
+"""Evaluation: seeded episodes of any agent (`episodes`), the main job, result tables and plots."""

@@ -1,0 +1,50 @@
+"""What a config block builds: the training env (SB3 VecEnv) and the model's arguments."""
+
+from __future__ import annotations
+
+from agents.learned.activations import torch_activation
+
+from . import config as cfg
+
+
+def make_env(env_id: str, block: dict, seed: int):
+    """SB3 VecEnv of `n_envs` vehicles (VecMonitor, VecNormalize where configured)."""
+    from stable_baselines3.common.vec_env import VecMonitor, VecNormalize
+
+    from quad_env.envs.sb3 import SB3VecEnv
+
+    kwargs = dict(block.get("env_kwargs", {}))
+    if "max_episode_steps" in block:
+        kwargs["max_episode_steps"] = block["max_episode_steps"]
+    try:
+        venv = SB3VecEnv.make(env_id, block["n_envs"], **kwargs)
+    except (TypeError, ValueError, MemoryError) as exc:
+        raise cfg.ConfigError(f"env_kwargs {kwargs} not accepted by {env_id}: {exc}") from exc
+    venv.seed(seed)
+    k = block.get("frame_stack", 1)
+    if k > 1:
+        from agents.learned.history import VecHistory
+
+        venv = VecHistory(venv, k)
+    venv = VecMonitor(venv)
+    norm = block.get("normalize", False)
+    if norm:
+        opts = {"norm_obs": True, "norm_reward": False}
+        opts.update(norm if isinstance(norm, dict) else {})
+        venv = VecNormalize(venv, **opts)
+    return venv
+
+
+def build_policy_kwargs(block: dict) -> dict:
+    pk = dict(block.get("policy_kwargs", {}))
+    if "activation_fn" in pk:
+        pk["activation_fn"] = torch_activation(pk["activation_fn"])
+    return pk
+
+
+def hyperparameters(algo: str, block: dict) -> dict:
+    names = cfg.hyperparameter_names(algo)
+    hp = {k: v for k, v in block.items() if k in names}
+    if isinstance(hp.get("train_freq"), list):
+        hp["train_freq"] = tuple(hp["train_freq"])
+    return hp

@@ -1,0 +1,114 @@
+"""The observation: its bounds (the Box) and the compiled writer (layout: `layout.OBS_*` and the
+env docstring's table)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..compilation import inline, typed_inline
+from . import layout as L
+from .tracking import yaw_diff
+
+# The observation's recent mean position error: an exponential moving average with this time
+# constant [s], so that a memoryless policy can learn to cancel steady offsets (wind, mass).
+ERR_AVG_TAU = 2.0
+# Observation bounds (the Box); values are clipped into them.
+POS_ERR_MAX, VEL_MAX, RATE_MAX = 10.0, 20.0, 40.0
+
+
+def obs_low(task) -> np.ndarray:
+    """Lower bounds of `task`'s observation (the upper bounds are their negatives), float32."""
+    parts = [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, VEL_MAX), np.ones(9),
+             np.full(3, RATE_MAX), np.ones(4), np.ones(2), np.full(3, POS_ERR_MAX)]
+    assert sum(map(len, parts)) == L.OBS_BASE_DIM  # what the compiled step writes first
+    for _ in task.preview_s:
+        parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.ones(2)]
+    if task.phase_obs:
+        parts += [np.ones(task.n_phases), np.full(3, POS_ERR_MAX), np.ones(2)]
+    return -np.concatenate(parts).astype(np.float32)
+
+
+@inline
+def _clip(v, lo):
+    """v clipped into [lo, -lo].
+
+    Clipping before the rounding to float32 gives the same value as after it: the bounds are
+    float32 numbers and rounding is monotonic. (Clipping the row in a second pass after writing
+    it was slower: the reads wait on the writes.)
+    """
+    return min(max(v, lo), -lo)
+
+
+# typed once: a literal j would compile one version each
+@typed_inline("void(float32[:, ::1], int64, int64, float64[::1], float64, float64, float64)")
+def _put3(obs, i, j, obs_lo, a, b, c):
+    """obs[i, j:j + 3] = a, b, c, clipped into the Box.
+
+    One store per value at a constant offset once inlined (a loop over a tuple of the values
+    compiles to a jump table per value).
+    """
+    obs[i, j] = _clip(a, obs_lo[j])
+    obs[i, j + 1] = _clip(b, obs_lo[j + 1])
+    obs[i, j + 2] = _clip(c, obs_lo[j + 2])
+
+
+@inline
+def observe(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, q, episode, ref,
+            ends, env_consts, obs_lo, obs, decay):
+    """Write vehicle i's observation into obs[i], clipped into the Box (bounds obs_lo, -obs_lo),
+    float32; the observation noise is row q of its noise block. The moving average of the
+    position error decays by `decay` (1.0: it stays as it is; a float, not a bool, so that both
+    callers share one compiled version)."""
+    pn0 = pn1 = pn2 = vn0 = vn1 = vn2 = rn0 = rn1 = rn2 = 0.0
+    if env_consts[L.E_NOISE] > 0:
+        pn0, pn1, pn2 = (env_consts[L.E_OBS_POS] * noise[i, q, L.NOISE_OBS_POS],
+                         env_consts[L.E_OBS_POS] * noise[i, q, L.NOISE_OBS_POS + 1],
+                         env_consts[L.E_OBS_POS] * noise[i, q, L.NOISE_OBS_POS + 2])
+        vn0, vn1, vn2 = (env_consts[L.E_OBS_VEL] * noise[i, q, L.NOISE_OBS_VEL],
+                         env_consts[L.E_OBS_VEL] * noise[i, q, L.NOISE_OBS_VEL + 1],
+                         env_consts[L.E_OBS_VEL] * noise[i, q, L.NOISE_OBS_VEL + 2])
+        rn0, rn1, rn2 = (env_consts[L.E_OBS_RATE] * noise[i, q, L.NOISE_OBS_RATE],
+                         env_consts[L.E_OBS_RATE] * noise[i, q, L.NOISE_OBS_RATE + 1],
+                         env_consts[L.E_OBS_RATE] * noise[i, q, L.NOISE_OBS_RATE + 2])
+    px, py, pz = s[0] + pn0, s[1] + pn1, s[2] + pn2
+    vx, vy, vz = s[3] + vn0, s[4] + vn1, s[5] + vn2
+    ex, ey, ez = e_pos[0] + pn0, e_pos[1] + pn1, e_pos[2] + pn2
+    d, avg = decay, L.EP_ERR_AVG
+    episode[i, avg] = d * episode[i, avg] + (1.0 - d) * ex
+    episode[i, avg + 1] = d * episode[i, avg + 1] + (1.0 - d) * ey
+    episode[i, avg + 2] = d * episode[i, avg + 2] + (1.0 - d) * ez
+    w_max = env_consts[L.E_W_MAX]
+    _put3(obs, i, L.OBS_POS_ERR, obs_lo, ex, ey, ez)
+    _put3(obs, i, L.OBS_VEL, obs_lo, vx, vy, vz)
+    _put3(obs, i, L.OBS_VEL_ERR, obs_lo, e_vel[0] + vn0, e_vel[1] + vn1, e_vel[2] + vn2)
+    _put3(obs, i, L.OBS_ROT, obs_lo, rot[0], rot[1], rot[2])
+    _put3(obs, i, L.OBS_ROT + 3, obs_lo, rot[3], rot[4], rot[5])
+    _put3(obs, i, L.OBS_ROT + 6, obs_lo, rot[6], rot[7], rot[8])
+    _put3(obs, i, L.OBS_RATES, obs_lo, s[10] + rn0, s[11] + rn1, s[12] + rn2)
+    _put3(obs, i, L.OBS_ROTORS, obs_lo, w[0] / w_max * 2.0 - 1.0, w[1] / w_max * 2.0 - 1.0,
+          w[2] / w_max * 2.0 - 1.0)
+    # the fourth rotor, then sin and cos of the yaw error (OBS_YAW_ERR follows the rotors)
+    _put3(obs, i, L.OBS_ROTORS + 3, obs_lo, w[3] / w_max * 2.0 - 1.0, yaw_err[1], yaw_err[0])
+    _put3(obs, i, L.OBS_ERR_AVG, obs_lo, episode[i, avg], episode[i, avg + 1],
+          episode[i, avg + 2])
+    j = L.OBS_BASE_DIM
+    for h in range(1, int(env_consts[L.E_N_PREV]) + 1):
+        f = ref[h, k]
+        ce, se = yaw_diff(heading[0], heading[1], f)  # of yaw - future yaw
+        _put3(obs, i, j, obs_lo, f[L.REF_POS] - px, f[L.REF_POS + 1] - py,
+              f[L.REF_POS + 2] - pz)
+        _put3(obs, i, j + 3, obs_lo, f[L.REF_VEL] - vx, f[L.REF_VEL + 1] - vy,
+              f[L.REF_VEL + 2] - vz)
+        obs[i, j + 6] = _clip(-se, obs_lo[j + 6])
+        obs[i, j + 7] = _clip(ce, obs_lo[j + 7])
+        j += L.OBS_PREVIEW_DIM
+    if env_consts[L.E_PHASE_OBS] > 0:
+        n_ph = int(env_consts[L.E_N_PHASES])
+        for m in range(n_ph):
+            obs[i, j + m] = 1.0 if m == phase else 0.0
+        j += n_ph
+        e = ends[min(phase + 1, n_ph)]
+        ce, se = yaw_diff(heading[0], heading[1], e)
+        _put3(obs, i, j, obs_lo, e[L.REF_POS] - px, e[L.REF_POS + 1] - py, e[L.REF_POS + 2] - pz)
+        obs[i, j + 3] = _clip(-se, obs_lo[j + 3])
+        obs[i, j + 4] = _clip(ce, obs_lo[j + 4])
