@@ -2,11 +2,9 @@
 
 An MLP sees only the current observation. Under the `perturbed` profile the observation noise
 (5 mm, 1 cm/s) is as large as the Maneuver's touchdown bound, and averaging over time is what
-a filter does (measured with the feedback baseline on 50 perturbed Maneuvers, with the former
-4 mm/s flare: 60 % success with its Kalman filter, 28 to 32 % for memoryless variants). With
-`frame_stack: k` in a config block, the policy gets the last k observations, oldest first, and
-can average them itself (same 50 episodes: PPO Maneuver with k = 8 landed 62 %, memoryless 28 %;
-with the 1 mm/s flare, k = 16 lands 70 %, the baseline 72 %).
+a filter does. With `frame_stack: k` in a config block, the policy gets the last k
+observations, oldest first, and can average them itself (what that measured:
+docs/training.md, "Warm start and memory").
 
 One implementation serves training (`VecHistory`, an SB3 VecEnv wrapper), the warm start's
 data collection and evaluation (`LearnedAgent`), so a policy sees in evaluation exactly what

@@ -1,25 +1,18 @@
 """Behaviour-cloning warm start: a policy imitates an analytic agent before RL training.
 
-Used where PPO alone does not find the task (measured: the Maneuver, 0 % success after 25 M
-steps in three runs; the takeoff from a standstill on the ground and the landing are rare
-events for a learner starting from random rotor speeds). The analytic agent flies the training
-env's own vehicles (same profile, starts and time limit); the executed action gets Gaussian
-noise so that the data covers recoveries from small errors (DART, Laskey et al. 2017), while the
-label is the agent's own action. Then:
+For tasks where RL alone did not find the task in the measured budgets (docs/training.md). The
+analytic agent flies the training env's own vehicles (same profile, starts and time limit); the
+executed action gets Gaussian noise so that the data covers recoveries from small errors (DART,
+Laskey et al. 2017), while the label is the agent's own action. Then:
 
 1. the VecNormalize observation statistics are fitted to the collected observations, and then
-   frozen for the rest of the run (the imitated mapping holds only through these statistics;
-   measured on the Maneuver: with them updating and random start times PPO lost the warm
-   start, 2 m RMSE after 2.5 M steps; frozen and from t = 0, 0.05 m);
+   frozen for the rest of the run (the imitated mapping holds only through these statistics);
 2. the policy's mean action is regressed on them (MSE);
 3. the value estimate is regressed on the discounted returns of the collected episodes (only
    where the episode's remaining horizon is known), so that it starts consistent with the
    policy and the first updates do not undo step 2: PPO's value head on the return from the
    state, SAC's twin critics (and their targets) on the return after the executed, noisy
    action; for SAC the collected transitions also go into the replay buffer (`fill_buffer`).
-   (Measured without either: a fresh critic's first updates wiped out the warm start, 1.2 m
-   RMSE after 120,000 steps on the Circle, 3.9 m after 50,000 on the Maneuver. With both, the
-   SAC Maneuver still lost it: every episode crashed at 1.2 s after 50,000 steps.)
 
 The RL algorithm then trains from there as usual; the run folder records that it did this.
 """

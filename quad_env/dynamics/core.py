@@ -14,7 +14,7 @@ from .layout import (INTEGRATORS, P_ARM, P_DRAG_LIN, P_DRAG_QUAD, P_G, P_INV_I, 
                      P_IXX, P_KM, P_KT, P_MASS, P_TAU, P_WMAX, PARAM_DIM, STATE_DIM)
 
 #: From this many vehicles on the kernels run on several threads (`quad_env.threads`); below,
-#: threading overhead costs more than it saves (measured: benchmarks/bench_dynamics.py).
+#: threading overhead costs more than it saves (measured: benchmarks/speed/bench_dynamics.py).
 PARALLEL_MIN_VEHICLES = 256
 
 

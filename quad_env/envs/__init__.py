@@ -8,9 +8,8 @@ __all__ = ["PROFILES", "Profile", "QuadCore", "QuadEnv", "QuadVectorEnv", "SB3Ve
 
 
 def __getattr__(name: str):
-    # The SB3 adapter imports stable-baselines3 and with it torch: 2 s here, and 240,000 more
-    # objects for Python's garbage collector to walk (113 ms per full collection). An env
-    # needs neither, so the adapter is imported when first asked for.
+    # The SB3 adapter imports stable-baselines3 and with it torch (seconds, and every later
+    # garbage collection walks their objects); an env needs neither: imported when asked for.
     if name == "SB3VecEnv":
         from .sb3 import SB3VecEnv
 

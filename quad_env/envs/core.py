@@ -198,10 +198,17 @@ class QuadCore:
         self._outs = self._new_outputs()
 
     def _link(self) -> None:
-        """Make the cursors views of the array the compiled step reads (again after
-        unpickling: pickle copies views apart)."""
+        """Make the views of the core's arrays (again after unpickling: pickle copies views
+        apart): the cursors, the flat action buffer, the single env's flat info rows; forget the
+        held arguments of the compiled step."""
         self.noise_idx, self.draws_idx = self._cursors
-        self._held_args = None
+        self._action_flat = self._action.reshape(-1)
+        self._out_rows = tuple(x.reshape(-1) for x in self._outs[3:]) if self.n == 1 else None
+        self._held_args = self._single_args = self._single_fn = None
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items()
+                if k not in ("_held_args", "_single_args", "_single_fn")}
 
     def __setstate__(self, state: dict) -> None:
         self.__dict__.update(state)
@@ -230,7 +237,7 @@ class QuadCore:
 
     def _held(self) -> tuple:
         """The compiled step's arguments that are the core's own arrays (after the outputs);
-        cached (building it cost 1 us per step), dropped when the reference table grows."""
+        cached, dropped when the reference table grows."""
         if self._held_args is None:
             self._held_args = (self.state, self.packed, self.packed_all, self.episode,
                                self.noise, self.draws, self._cursors, self.delay, self._lanes,
@@ -305,7 +312,7 @@ class QuadCore:
     def check_action(self, action) -> np.ndarray:
         """The action as the compiled step reads it: (N, 4) float64, in a buffer of the core's
         (valid until the next call); ValueError for a wrong shape or type, NaN or inf."""
-        a = np.asarray(action)
+        a = action if type(action) is np.ndarray else np.asarray(action)
         want = (self.n, 4)
         if a.shape != want and not (self.n == 1 and a.shape == (4,)):
             raise ValueError(f"action must have shape {want[1:] if self.n == 1 else want}, "
@@ -314,7 +321,7 @@ class QuadCore:
             raise ValueError(f"action must be real numbers (float or int), got dtype {a.dtype}")
         if a.dtype != np.float32:  # one compiled check for float32 (policies), one for float64
             a = a.astype(np.float64, copy=False)
-        if not kernels.copy_finite(np.ascontiguousarray(a).reshape(-1), self._action.reshape(-1)):
+        if not kernels.copy_finite(a.ravel(), self._action_flat):
             a = a.reshape(want)
             i, r = np.argwhere(~np.isfinite(a))[0]
             raise ValueError(f"action must be finite, got action[{i}, {r}] = {a[i, r]}"
@@ -343,8 +350,7 @@ class QuadCore:
                        draw: str) -> None:
         """blocks[i] anew from vehicle i's own Generator (its method `draw`), cursor[i] = 0,
         for the vehicles in `mask` whose block has no row left. The Generator writes into the
-        block itself (`out=`: the same numbers as drawing a new array, without the copy; 4096
-        blocks of noise took 290 to 330 ms rather than 300 to 590 here)."""
+        block itself (`out=`: the same numbers as drawing a new array, without the copy)."""
         if not self.rngs:  # never seeded (the envs seed at their first reset)
             self.set_rngs([np.random.default_rng(i) for i in range(self.n)])
         empty = mask & (cursor >= blocks.shape[1])
@@ -393,7 +399,7 @@ class QuadCore:
         in `resetting` start a new episode instead of stepping (reward 0, no episode end).
         `fresh=False` reuses the core's arrays for all but the observation (for a caller that
         copies them out before the next step). Info arrays are key-major, so that each key is
-        one contiguous array (vehicle-major, reading 16 keys cost 100 us at N = 4096)."""
+        one contiguous array."""
         obs, outs, final_state = self._advance(action, mode, fresh, resetting)
         if self._pending.any():  # their buffered draws ran out: refilled, then restarted
             self.restart(self._pending, obs)
@@ -403,8 +409,8 @@ class QuadCore:
 
     def _advance(self, action, mode: int = kernels.NO_RESET, fresh: bool = True,
                  resetting: np.ndarray | None = None) -> tuple:
-        """`step` without the StepResult and the second restart (the single env's path: 1 us
-        per step less): obs, the outputs, the final state."""
+        """`step` without the StepResult and the second restart: obs, the outputs, the final
+        state."""
         a = self.check_action(action)
         if resetting is None or mode != kernels.NEXT_STEP:
             resetting = self._nobody
@@ -412,10 +418,7 @@ class QuadCore:
             self._refill(resetting)  # as a reset draws them: reset draws, then noise
         if self._noisy:
             self._refill_blocks(self.noise, self.noise_idx, self._everyone, "standard_normal")
-        self._k_hi += 1  # an upper bound of the reference rows this step reads
-        if self._k_hi >= self.ref.shape[1]:  # recount: episodes that restarted need fewer
-            self._k_hi = int(self.episode[:, L.EP_K].max()) + 1
-            self._ensure_table(self._k_hi)
+        self._count_rows()
         obs = np.empty((self.n, self.obs_dim), np.float32)
         outs = self._new_outputs() if fresh else self._outs
         # in SAME_STEP mode, a fresh final state (N, 17), filled in the compiled step
@@ -430,6 +433,36 @@ class QuadCore:
             kernels.step(0, self.n, *args)
         return obs, outs, final_state
 
+    def _count_rows(self) -> None:
+        """Keep the reference table ahead of every vehicle's index before a step."""
+        self._k_hi += 1  # an upper bound of the reference rows this step reads
+        if self._k_hi >= self.ref.shape[1]:  # recount: episodes that restarted need fewer
+            self._k_hi = int(self.episode[:, L.EP_K].max()) + 1
+            self._ensure_table(self._k_hi)
+
+    def step_single(self, action) -> tuple[np.ndarray, float, bool, dict]:
+        """The single env's step (N = 1, no autoreset, the core's reused outputs): the
+        observation (D,) float32 (a fresh array), reward, terminated and the info of numpy
+        scalars (`info_row`). The compiled step is called as in `_advance`, with every
+        argument but the observation held between calls, through its entry point (without
+        numba's dispatch by type)."""
+        a = self.check_action(action)
+        if self._noisy:
+            self._refill_blocks(self.noise, self.noise_idx, self._everyone, "standard_normal")
+        self._count_rows()
+        obs = np.empty((1, self.obs_dim), np.float32)
+        if self._single_args is None or self._held_args is None:
+            self._single_args = (*self._outs, *self._held(), self._final_state, self._nobody,
+                                 self._pending)
+        args = (0, 1, kernels.NO_RESET, a, obs, *self._single_args)
+        if self._single_fn is None:
+            kernels.step(*args)
+            self._single_fn = kernels.entry_point(kernels.step, args)
+        else:
+            self._single_fn(*args)
+        reward, terminated = self._outs[0], self._outs[1]
+        return obs[0], float(reward[0]), bool(terminated[0]), self._info_of(*self._out_rows)
+
     @staticmethod
     def info_dict(info: np.ndarray, counts: np.ndarray, flags: np.ndarray
                   ) -> dict[str, np.ndarray]:
@@ -442,9 +475,14 @@ class QuadCore:
     @staticmethod
     def info_row(info: np.ndarray, counts: np.ndarray, flags: np.ndarray, i: int) -> dict:
         """Vehicle i's info as numpy scalars (float64, int64, bool_), every key: the floats,
-        then the counts, then the flags (the layout's order). Iterating a row makes the
-        scalars in C (unpacking one into a list first took twice as long)."""
-        out = dict(zip(L.FLOAT_KEYS, info[:, i], strict=True))
-        out.update(zip(L.INT_KEYS, counts[:, i], strict=True))
-        out.update(zip(L.BOOL_KEYS, flags[:, i], strict=True))
+        then the counts, then the flags (the layout's order)."""
+        return QuadCore._info_of(info[:, i], counts[:, i], flags[:, i])
+
+    @staticmethod
+    def _info_of(floats: np.ndarray, ints: np.ndarray, bools: np.ndarray) -> dict:
+        """The info dict of one vehicle's columns (1-D each; iterating them makes the numpy
+        scalars in C)."""
+        out = dict(zip(L.FLOAT_KEYS, floats, strict=True))
+        out.update(zip(L.INT_KEYS, ints, strict=True))
+        out.update(zip(L.BOOL_KEYS, bools, strict=True))
         return out

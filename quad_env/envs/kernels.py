@@ -381,6 +381,18 @@ def restart(lo, hi, mask, copy_final, state, packed, packed_all, episode, noise,
                 ends, env_consts, obs_lo, obs, 1.0)
 
 
+def entry_point(dispatcher, args: tuple):
+    """The compiled function `dispatcher` runs for `args`, callable without numba's dispatch by
+    argument type (1 us of the single env's step): only for later calls with arguments of the
+    same types. The dispatcher itself where numba has no such entry."""
+    import numba
+
+    try:
+        return dispatcher.overloads[tuple(numba.typeof(x) for x in args)].entry_point
+    except (AttributeError, KeyError, TypeError, ValueError):
+        return dispatcher
+
+
 @kernel
 def copy_finite(src, dst):
     """dst[:] = src (1-D, into float64); returns whether no element is NaN or infinite.

@@ -192,16 +192,12 @@ class QuadEnv(gym.Env):
             raise ResetNeeded("the episode has ended (terminated); call reset() before step()")
         if np.shape(action) != (4,):
             raise ValueError(f"action must have shape (4,), got {np.shape(action)}")
-        # the core's own output arrays (fresh=False), copied out below
-        obs, (reward, terminated, _, info, counts, flags), _ = self.core._advance(
-            action, fresh=False)
-        self._ended = bool(terminated[0])
+        obs, reward, self._ended, info = self.core.step_single(action)
         # The running episode summary rides along every step: the env cannot see the TimeLimit
         # around it, so whichever step ends the episode carries is_success and the metrics.
-        info = self.core.info_row(info, counts, flags, 0)
         if self._view is not None:
             self._view.advance(restarted=False)
-        return obs[0], float(reward[0]), self._ended, False, info
+        return obs, reward, self._ended, False, info
 
     def render(self):
         if self._view is None:

@@ -11,7 +11,7 @@
   rotor speed bars). Drawn with Pillow on a 2x canvas and averaged down (antialiasing); the
   static scene is drawn once per env. Why Pillow: it ships with matplotlib (no new
   dependency), draws without a display, and a frame costs a few milliseconds
-  (`benchmarks/bench_render.py`); matplotlib's own 3D axes took tens of milliseconds.
+  (`benchmarks/speed/bench_envs.py`); matplotlib's own 3D axes took tens of milliseconds.
 - "human": the same episode streamed live to a spawned rerun viewer (`quad_env.envs.recording`'s
   entities). Where no viewer can start (no display), a warning says so once and the
   episode runs on without rendering.

@@ -16,7 +16,7 @@ from agents.evaluation.episodes import run_episodes
 from agents.loading import POLICY_DIR
 from quad_env.envs.recording import RerunRecorder, write_rrd
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 IDS = ["quad_env/Hover-v0", "quad_env/Circle-v0", "quad_env/Maneuver-v0"]
 
 

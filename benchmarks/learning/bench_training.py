@@ -1,7 +1,8 @@
 """Training benchmark: the README's training command per algorithm x task x seed, against the
 targets of the training issue.
 
-Usage: python benchmarks/bench_training.py [--algos ppo sac] [--tasks Hover Circle Maneuver]
+Usage: python benchmarks/learning/bench_training.py [--algos ppo sac]
+       [--tasks Hover Circle Maneuver]
            [--seeds 0 1 2] [--train] [--runs runs/bench] [--episodes 50]
 
 Seed 0 is the shipped policy (`policies/<algo>/<env>`, trained by exactly that command). Other
@@ -11,7 +12,8 @@ at a time. Every run is then evaluated on seeded episodes (the envs' own success
 50 per profile, 100 for the Maneuver (the issue's numbers), seeds 1000 on; the feedback
 baseline flies the same episodes. It prints one row per run, then the medians and worst seeds
 against the targets, and copies each run's small files (config.yaml, meta.json,
-evaluations.csv) to docs/training_runs/ for the learning curves (`benchmarks/plot_training.py`).
+evaluations.csv) to docs/training_runs/ for the learning curves
+(`benchmarks/learning/plot_training.py`).
 Wall-clock is what train.py recorded: RL training plus a warm start's, without process start.
 """
 
@@ -33,7 +35,7 @@ from agents.evaluation.episodes import run_episodes
 from agents.learned import LearnedAgent
 from agents.loading import load_agent
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 CURVES = ROOT / "docs" / "training_runs"
 POLICY_DIR = ROOT / "policies"  # this checkout's (the import may resolve to another)
 TASKS = ("Hover", "Circle", "Maneuver")
@@ -73,7 +75,8 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
     a = ap.parse_args()
     print(f"# bench_training: {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()}, "
-          f"{os.cpu_count()} CPUs; `python benchmarks/bench_training.py {' '.join(sys.argv[1:])}`")
+          f"{os.cpu_count()} CPUs; `python benchmarks/learning/bench_training.py "
+          f"{' '.join(sys.argv[1:])}`")
     print("\n| algo | task | seed | env steps | wall-clock [min] | success nominal | success "
           "perturbed | feedback perturbed | commit |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---|")

@@ -17,13 +17,15 @@ from agents.training import config as cfg
 from agents.evaluation.episodes import run_episodes
 from agents.learned import LearnedAgent
 
-ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow  # trains (tiny budgets, in subprocesses)
+
+ROOT = Path(__file__).resolve().parents[2]
 TINY = {
     "ppo": ["n_envs=4", "n_steps=64", "batch_size=128", "n_epochs=1", "max_episode_steps=100",
             "eval.n_episodes=2", "eval.freq=256", "checkpoint_freq=256"],
     "sac": ["n_envs=4", "learning_starts=64", "batch_size=64", "buffer_size=2000",
             "max_episode_steps=100", "eval.n_episodes=2", "eval.freq=256",
-            "checkpoint_freq=256"],
+            "checkpoint_freq=256", "pretrain.timesteps=2000", "pretrain.epochs=1"],
 }
 
 

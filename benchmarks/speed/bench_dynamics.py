@@ -1,6 +1,6 @@
 """Dynamics throughput: steps per second through `quad_env.dynamics.rollout`.
 
-Usage: python benchmarks/bench_dynamics.py [--steps-total 4000000] [--integrator rk4]
+Usage: python benchmarks/speed/bench_dynamics.py [--steps-total 4000000] [--integrator rk4]
 Prints a Markdown table; numbers are what this machine measured (compilation excluded), with
 the trajectory freshly allocated by each call and written into a reused `out` array (a fresh
 one costs the operating system zeroing its pages: 136 bytes per vehicle-step).

@@ -15,6 +15,7 @@ from stable_baselines3.common.vec_env import VecMonitor
 import quad_env  # noqa: F401
 from quad_env.envs import SB3VecEnv
 
+pytestmark = pytest.mark.clients  # the RL libraries that use the envs
 torch.set_num_threads(1)
 
 

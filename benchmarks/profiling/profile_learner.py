@@ -1,7 +1,7 @@
 """Where a training run's seconds go: rollout (env step, policy forward, the rest of SB3's
 loop), GAE, minibatch passes (forward, backward, optimizer), replay sampling, evaluation.
 
-Usage: python benchmarks/profile_learner.py --algo ppo --env quad_env/Hover-v0 [--steps N]
+Usage: python benchmarks/profiling/profile_learner.py --algo ppo --env quad_env/Hover-v0 [--steps N]
            [--set key=value ...]
 
 It builds the run exactly as train.py does (configs/<algo>.yaml, the same env stack and
@@ -99,7 +99,8 @@ def main() -> None:
             ("update: minibatch sampling", 1), ("update: replay sampling", 1),
             ("update: target networks (polyak)", 1)]
     print(f"# {a.algo} {a.env}: {model.num_timesteps:,} env steps in {wall:.1f} s "
-          f"({model.num_timesteps / wall:,.0f} steps/s); `python benchmarks/profile_learner.py "
+          f"({model.num_timesteps / wall:,.0f} steps/s); "
+          f"`python benchmarks/profiling/profile_learner.py "
           f"--algo {a.algo} --env {a.env} --steps {steps}"
           + (f" --set {' '.join(a.set)}" if a.set else "") + "`\n")
     print("| phase | seconds | share of wall-clock | calls |")

@@ -14,7 +14,9 @@ import yaml
 from agents.training import config as cfg
 from agents.training.sweep import SweepError, load_space, nest, parse_seeds
 
-ROOT = Path(__file__).resolve().parent.parent
+pytestmark = pytest.mark.slow  # Ray and training runs
+
+ROOT = Path(__file__).resolve().parents[2]
 TINY = {"n_envs": 4, "n_steps": 64, "batch_size": 128, "n_epochs": 1, "max_episode_steps": 100,
         "checkpoint_freq": 256, "eval.n_episodes": 2, "eval.freq": 256}
 

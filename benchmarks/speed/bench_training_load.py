@@ -1,7 +1,7 @@
 """Training throughput on a busy machine: PPO through the SB3 adapter, idle and with another
 process taking about one core (the load of `bench_contention.py`).
 
-Usage: python benchmarks/bench_training_load.py [--env quad_env/Hover-v0] [--updates 6]
+Usage: python benchmarks/speed/bench_training_load.py [--env quad_env/Hover-v0] [--updates 6]
 
 The PPO block of `configs/ppo.yaml` for the env (its n_envs, n_steps, batch size, epochs,
 network, VecNormalize; the perturbed training profile), torch on one thread as train.py sets
@@ -73,7 +73,8 @@ def main(argv=None) -> None:
 
     print(f"# {args.env}, PPO ({per_update} steps per update, {args.updates} updates per "
           f"measurement), {platform.machine()}, {os.cpu_count()} CPUs, quad_env from "
-          f"{Path(quad_env.__file__).parent.parent}; `python benchmarks/bench_training_load.py`")
+          f"{Path(quad_env.__file__).parent.parent}; "
+          f"`python benchmarks/speed/bench_training_load.py`")
     print("| idle, env-steps/s | one core busy elsewhere | busy / idle |")
     print("|---:|---:|---:|")
     i, b = np.median(rates["idle"]), np.median(rates["busy"])

@@ -1,7 +1,7 @@
 """Speed on a busy machine: the vector env and the dynamics, idle and with another process
 taking about one core, with the default thread count and with one thread.
 
-Usage: python benchmarks/bench_contention.py [--sizes 1024 4096] [--rounds 5] [--seconds 0.4]
+Usage: python benchmarks/speed/bench_contention.py [--sizes 1024 4096] [--rounds 5] [--seconds 0.4]
 
 The load is this script's own child processes, stopped at the end (and after --max-load-s in any
 case): one busy loop and one half-duty loop (5 ms busy, 5 ms asleep), about one core in all, as
@@ -129,7 +129,7 @@ def main(argv=None) -> None:
     print(f"# {platform.machine()}, {os.cpu_count()} CPUs ({threads.available_cpus()} available "
           f"to this process); env-steps/s (vector env) or vehicle-steps/s (dynamics), median "
           f"(min - max) of {args.rounds} rounds of {args.seconds} s; "
-          f"`python benchmarks/bench_contention.py`")
+          f"`python benchmarks/speed/bench_contention.py`")
     print("| case | N | threads | idle | one core busy elsewhere | busy / idle | busy / one "
           "thread busy |")
     print("|---|---:|---|---:|---:|---:|---:|")

@@ -17,7 +17,7 @@ from agents.evaluation.episodes import run_episodes
 from agents.loading import POLICY_DIR, load_agent
 from agents.training.provenance import stale_reasons
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 SHIPPED = sorted(p for p in POLICY_DIR.glob("*/*") if (p / "config.yaml").is_file())
 IDS = [f"{p.parent.name}-{p.name}" for p in SHIPPED]
 ABSOLUTE = re.compile(r"(?<![\w.])/(?:tmp|home|work|root|Users|var|opt|mnt)/")

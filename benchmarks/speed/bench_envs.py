@@ -1,7 +1,7 @@
 """Environment throughput: gymnasium.make (default wrappers), the native vector env (obs, reward,
 autoreset included) and the SB3 adapter.
 
-Usage: python benchmarks/bench_envs.py [--env quad_env/Hover-v0] [--steps 20000]
+Usage: python benchmarks/speed/bench_envs.py [--env quad_env/Hover-v0] [--steps 20000]
        [--profile nominal] [--sizes 1 64 1024 4096]
 Prints a Markdown table of what this machine measured. Actions (Hover, from its start):
 - jitter: the hover command plus fresh uniform noise of +/-0.05 every step (cycled from 64
@@ -102,7 +102,8 @@ def main(argv=None):
     args = ap.parse_args(argv)
     print(f"# {args.env}, profile {args.profile}, {platform.machine()}, {os.cpu_count()} cores, "
           f"{time.strftime('%Y-%m-%d %H:%M %Z')}; "
-          f"`python benchmarks/bench_envs.py {' '.join(sys.argv[1:] if argv is None else argv)}`")
+          f"`python benchmarks/speed/bench_envs.py "
+          f"{' '.join(sys.argv[1:] if argv is None else argv)}`")
     print("| interface | autoreset | N | actions | ends/step | env-steps/s |")
     print("|---|---|---:|---|---:|---:|")
     rate = bench_single(args.env, args.steps, args.profile)

@@ -1,6 +1,6 @@
 """Cold and warm start: from `python` to the first env step, with an empty and a filled cache.
 
-Usage: python benchmarks/bench_cold_start.py [--runs 2] [--num-envs 4096]
+Usage: python benchmarks/speed/bench_cold_start.py [--runs 2] [--num-envs 4096]
 
 Each run is a fresh Python process. Cold: numba's cache is an empty temporary folder
 (NUMBA_CACHE_DIR), as on a user's first import after installing; warm: the same folder again,
@@ -66,7 +66,7 @@ def main(argv=None) -> None:
             rows.append(("warm", run_once(cache, args.num_envs)))
     keys = list(rows[0][1])
     print(f"# {platform.machine()}, {os.cpu_count()} CPUs, Python {platform.python_version()}; "
-          f"seconds since the process started; `python benchmarks/bench_cold_start.py`")
+          f"seconds since the process started; `python benchmarks/speed/bench_cold_start.py`")
     print("| cache | " + " | ".join(k.replace("first vector step",
                                                 f"first vector step (N = {args.num_envs})")
                                       for k in keys) + " |")

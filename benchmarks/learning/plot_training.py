@@ -1,7 +1,7 @@
 """Learning curves of the training benchmark's runs (docs/training_runs/, written by
-benchmarks/bench_training.py): one figure per task, and a small summary for the README.
+benchmarks/learning/bench_training.py): one figure per task, and a small summary for the README.
 
-Usage: python benchmarks/plot_training.py [--runs docs/training_runs] [--out docs/images]
+Usage: python benchmarks/learning/plot_training.py [--runs docs/training_runs] [--out docs/images]
 
 Per task: success rate (perturbed solid, nominal dotted) and perturbed position RMSE against
 env steps and against wall-clock (a warm start's time included), PPO and SAC side by side, the
@@ -27,7 +27,7 @@ import yaml  # noqa: E402
 from agents.evaluation.episodes import run_episodes  # noqa: E402
 from agents.loading import load_agent  # noqa: E402
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 ALGOS = ("ppo", "sac")
 SEED_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 
