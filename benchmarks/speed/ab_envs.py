@@ -86,7 +86,7 @@ def main(argv=None) -> None:
             for k in range(60):  # compiles, and leaves the start behind
                 env.step(actions[k % 64])
             envs[name] = env
-        steps = max(20, 200_000 // n) if not args.single else 20_000
+        steps = max(20, 200_000 // n) if not args.single else 60_000
         rates = {name: [] for name in envs}
         for p in range(args.pairs):
             for name in (list(envs) if p % 2 == 0 else list(envs)[::-1]):

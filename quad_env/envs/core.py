@@ -29,6 +29,7 @@ REWARD_KEYS, SUMMARY_KEYS, INFO_KEYS = L.REWARD_KEYS, L.SUMMARY_KEYS, L.INFO_KEY
 NOISE_BLOCK = 256  # per-vehicle noise is drawn in blocks of this many steps (layout.NOISE_*)
 RESET_BLOCK = 16  # reset draws (layout.DRAW_*) in blocks of this many resets per vehicle
 MAX_START_SPREAD = 10.0  # start offsets up to 10x the task's (tilts of +/-100 deg)
+_FLOAT32 = np.dtype(np.float32)
 
 
 class StepResult(NamedTuple):
@@ -196,6 +197,7 @@ class QuadCore:
         self._pending = np.zeros(n, dtype=bool)
         # the single env's step outputs, reused (it converts them to Python values at once)
         self._outs = self._new_outputs()
+        self._obs_single = np.zeros((1, self.obs_dim), np.float32)
 
     def _link(self) -> None:
         """Make the views of the core's arrays (again after unpickling: pickle copies views
@@ -204,6 +206,7 @@ class QuadCore:
         self.noise_idx, self.draws_idx = self._cursors
         self._action_flat = self._action.reshape(-1)
         self._out_rows = tuple(x.reshape(-1) for x in self._outs[3:]) if self.n == 1 else None
+        self._obs_single_row = self._obs_single[0]
         self._held_args = self._single_args = self._single_fn = None
 
     def __getstate__(self) -> dict:
@@ -443,25 +446,28 @@ class QuadCore:
     def step_single(self, action) -> tuple[np.ndarray, float, bool, dict]:
         """The single env's step (N = 1, no autoreset, the core's reused outputs): the
         observation (D,) float32 (a fresh array), reward, terminated and the info of numpy
-        scalars (`info_row`). The compiled step is called as in `_advance`, with every
-        argument but the observation held between calls, through its entry point (without
-        numba's dispatch by type)."""
-        a = self.check_action(action)
-        if self._noisy:
+        scalars (`info_row`). The same compiled step as `_advance`'s, with every argument held
+        between calls and called through its entry point (without numba's dispatch by type);
+        a float32 action of shape (4,) is checked in one compiled pass."""
+        if type(action) is np.ndarray and action.shape == (4,) and action.dtype == _FLOAT32:
+            if not kernels.copy_finite(action, self._action_flat):
+                self.check_action(action)  # raises, naming the value
+        else:
+            self.check_action(action)
+        if self._noisy and self.noise_idx[0] >= self.noise.shape[1]:
             self._refill_blocks(self.noise, self.noise_idx, self._everyone, "standard_normal")
         self._count_rows()
-        obs = np.empty((1, self.obs_dim), np.float32)
         if self._single_args is None or self._held_args is None:
-            self._single_args = (*self._outs, *self._held(), self._final_state, self._nobody,
+            self._single_args = (0, 1, kernels.NO_RESET, self._action, self._obs_single,
+                                 *self._outs, *self._held(), self._final_state, self._nobody,
                                  self._pending)
-        args = (0, 1, kernels.NO_RESET, a, obs, *self._single_args)
         if self._single_fn is None:
-            kernels.step(*args)
-            self._single_fn = kernels.entry_point(kernels.step, args)
+            kernels.step(*self._single_args)
+            self._single_fn = kernels.entry_point(kernels.step, self._single_args)
         else:
-            self._single_fn(*args)
-        reward, terminated = self._outs[0], self._outs[1]
-        return obs[0], float(reward[0]), bool(terminated[0]), self._info_of(*self._out_rows)
+            self._single_fn(*self._single_args)
+        return (self._obs_single_row.copy(), self._outs[0].item(), self._outs[1].item(),
+                self._info_of(*self._out_rows))
 
     @staticmethod
     def info_dict(info: np.ndarray, counts: np.ndarray, flags: np.ndarray

@@ -190,8 +190,9 @@ class QuadEnv(gym.Env):
     def step(self, action):
         if self._ended:
             raise ResetNeeded("the episode has ended (terminated); call reset() before step()")
-        if np.shape(action) != (4,):
-            raise ValueError(f"action must have shape (4,), got {np.shape(action)}")
+        shape = action.shape if type(action) is np.ndarray else np.shape(action)
+        if shape != (4,):
+            raise ValueError(f"action must have shape (4,), got {shape}")
         obs, reward, self._ended, info = self.core.step_single(action)
         # The running episode summary rides along every step: the env cannot see the TimeLimit
         # around it, so whichever step ends the episode carries is_success and the metrics.
