@@ -14,7 +14,6 @@ import sys
 
 from agents.runs import RunFolderError
 from agents.training import config as cfg
-from agents.training.trainer import train
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -51,6 +50,8 @@ def parse(argv):
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     a = parse(argv)
+    from agents.training.trainer import train  # (torch and SB3: after the flags are checked)
+
     try:
         run = train(a.algo, a.env, seed=a.seed, n_timesteps=a.n_timesteps, conf=a.conf,
                     overrides=cfg.parse_set(a.set), run_dir=a.run_dir, resume=a.resume,

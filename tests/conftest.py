@@ -1,6 +1,37 @@
-"""Shared test setup: one thread per BLAS and torch pool, as `.ci/run` sets it, so that tests
-running side by side (pytest-xdist) do not oversubscribe the cores with small MLPs."""
+"""Shared test setup.
+
+- One thread per BLAS and torch pool, as `.ci/run` sets it, so that tests running side by side
+  (pytest-xdist) do not oversubscribe the cores with small MLPs.
+- With pytest-xdist, the controller compiles the env step and the dynamics once before the
+  workers start, so that the workers and the scripts the tests run load them from numba's
+  cache instead of each compiling them on a fresh clone.
+"""
 
 import os
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def _compile_kernels() -> None:
+    import gymnasium as gym
+    import numpy as np
+
+    import quad_env
+    from quad_env import dynamics, vehicles
+
+    for env_id in quad_env.ENVS:
+        env = gym.make(env_id, profile="perturbed")
+        env.reset(seed=0)
+        for dtype in (np.float32, np.float64):
+            env.step(np.zeros(4, dtype))
+        for n in (1, dynamics.PARALLEL_MIN_VEHICLES):
+            venv = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point")
+            venv.reset(seed=0)
+            venv.step(np.zeros((n, 4), np.float32))
+    p = vehicles.get("ae352")
+    dynamics.rollout(p, dynamics.hover_state(p), np.full((2, 1, 4), p.hover_rotor_speed), 0.01)
+
+
+def pytest_configure(config):
+    if getattr(config.option, "numprocesses", None) and not hasattr(config, "workerinput"):
+        _compile_kernels()

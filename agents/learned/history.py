@@ -6,9 +6,9 @@ a filter does. With `frame_stack: k` in a config block, the policy gets the last
 observations, oldest first, and can average them itself (what that measured:
 docs/training.md, "Warm start and memory").
 
-One implementation serves training (`VecHistory`, an SB3 VecEnv wrapper), the warm start's
-data collection and evaluation (`LearnedAgent`), so a policy sees in evaluation exactly what
-it saw in training. At an episode start the history is filled with that first observation
+One implementation serves training (`agents.training.vec_history.VecHistory`, an SB3
+VecEnv wrapper), the warm start's data collection and evaluation (`LearnedAgent`), so a policy
+sees in evaluation exactly what it saw in training. At an episode start the history is filled with that first observation
 (not with zeros as SB3's VecFrameStack does: a zero is a real observation value here, e.g.
 no position error).
 """
@@ -17,7 +17,6 @@ from __future__ import annotations
 
 import gymnasium as gym
 import numpy as np
-from stable_baselines3.common.vec_env.base_vec_env import VecEnvWrapper
 
 
 def check_frame_stack(k) -> int:
@@ -72,27 +71,3 @@ class FrameStack:
 
     def stacked(self) -> np.ndarray:
         return self.buf.reshape(self.buf.shape[0], -1)
-
-
-class VecHistory(VecEnvWrapper):
-    """SB3 VecEnv wrapper: observations are the last k of the wrapped env's, oldest first;
-    a finished episode's info["terminal_observation"] is its last stack."""
-
-    def __init__(self, venv, k: int):
-        self.history = FrameStack(k)
-        super().__init__(venv, observation_space=stacked_space(venv.observation_space, k))
-
-    def reset(self):
-        return self.history.reset(self.venv.reset()).copy()
-
-    def step_wait(self):
-        obs, reward, done, infos = self.venv.step_wait()
-        final = None
-        if done.any():
-            final = np.zeros_like(obs)
-            for i in np.flatnonzero(done):
-                final[i] = infos[i]["terminal_observation"]
-        stacked, last = self.history.push(obs, done, final)
-        for i in np.flatnonzero(done):
-            infos[i]["terminal_observation"] = last[i]
-        return stacked.copy(), reward, done, infos

@@ -23,7 +23,7 @@ def make_env(env_id: str, block: dict, seed: int):
     venv.seed(seed)
     k = block.get("frame_stack", 1)
     if k > 1:
-        from agents.learned.history import VecHistory
+        from .vec_history import VecHistory
 
         venv = VecHistory(venv, k)
     venv = VecMonitor(venv)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from agents.evaluation.episodes import run_episodes
-from agents.learned.history import FrameStack, VecHistory
+from agents.learned.history import FrameStack
+from agents.training.vec_history import VecHistory
 from agents.learned import LearnedAgent
 from quad_env.envs import SB3VecEnv
 
