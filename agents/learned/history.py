@@ -8,9 +8,9 @@ docs/training.md, "Warm start and memory").
 
 One implementation serves training (`agents.training.vec_history.VecHistory`, an SB3
 VecEnv wrapper), the warm start's data collection and evaluation (`LearnedAgent`), so a policy
-sees in evaluation exactly what it saw in training. At an episode start the history is filled with that first observation
-(not with zeros as SB3's VecFrameStack does: a zero is a real observation value here, e.g.
-no position error).
+sees in evaluation exactly what it saw in training. At an episode start the history is filled
+with that first observation (not with zeros as SB3's VecFrameStack does: a zero is a real
+observation value here, e.g. no position error).
 """
 
 from __future__ import annotations
