@@ -90,7 +90,7 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
     venv.close()
     # discounted returns, backwards; a segment cut by a time limit or by the end of collection
     # has an unknown tail: its samples count only once gamma^k has made the tail negligible
-    ret = np.zeros((steps, n_envs))
+    returns = np.zeros((steps, n_envs))
     horizon = np.zeros((steps, n_envs))  # steps to the segment's end
     known = np.zeros((steps, n_envs), dtype=bool)
     g, h, k = np.zeros(n_envs), np.zeros(n_envs), np.zeros(n_envs, dtype=bool)
@@ -101,12 +101,12 @@ def collect(agent_name: str, env_id: str, n_envs: int, timesteps: int, noise: fl
         k = np.where(cut, terminal[t], k)  # a terminated segment's return is complete
         g = rew[t] + gamma * g
         h = h + 1
-        ret[t], horizon[t], known[t] = g, h, k
+        returns[t], horizon[t], known[t] = g, h, k
     known |= gamma ** horizon < 0.01
     def flat(a):
         return a.reshape(steps * n_envs, *a.shape[2:])
 
-    out = (flat(obs_all), flat(act_all), flat(exec_all), flat(ret), flat(known))
+    out = (flat(obs_all), flat(act_all), flat(exec_all), flat(returns), flat(known))
     if transitions:
         out += ((obs_all, next_all, exec_all, rew, terminal, ended & ~terminal),)
     return out
@@ -144,7 +144,7 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
     # from the reference's start: the analytic agents count time from the episode start
     kwargs = {**env_kwargs, "random_start_time": False}
     fill = hasattr(model, "replay_buffer") and bool(opts["fill_buffer"])
-    obs, act, executed, ret, known, *demo = collect(
+    obs, act, executed, returns, known, *demo = collect(
         opts["agent"], env_id, env.num_envs, opts["timesteps"], float(opts["action_noise"]),
         seed, gamma, kwargs, max_episode_steps, transitions=fill, frame_stack=frame_stack)
     if fill:  # SAC learns from the demonstrations as from its own experience
@@ -160,7 +160,7 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
     xt = torch.as_tensor(obs, dtype=torch.float32)  # normalised in place, if configured
     yt = torch.as_tensor(act, dtype=torch.float32)
     et = torch.as_tensor(executed, dtype=torch.float32)
-    rt = torch.as_tensor(ret, dtype=torch.float32)
+    rt = torch.as_tensor(returns, dtype=torch.float32)
     kt = torch.as_tensor(known)
     has_value = hasattr(policy, "predict_values") or hasattr(policy, "critic")
     params = list(policy.parameters())

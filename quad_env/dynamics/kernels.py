@@ -141,62 +141,62 @@ def motor_decay(p, h):
 
 # typed once (a literal row would compile one version each)
 @typed_inline("UniTuple(float64, 3)(float64[::1], int64, int64)")
-def _lanes3(W, row, j):
-    """Rows row .. row + 2 of lane j of the buffer W, as a tuple.
+def _lanes3(buf, row, j):
+    """Rows row .. row + 2 of lane j of the buffer buf, as a tuple.
 
     Explicit indices: with views of the buffer, or with loops over the rows, LLVM did not
     vectorize the loop over the lanes."""
     b = row * LANES + j
-    return W[b], W[b + LANES], W[b + 2 * LANES]
+    return buf[b], buf[b + LANES], buf[b + 2 * LANES]
 
 
 @typed_inline("UniTuple(float64, 4)(float64[::1], int64, int64)")
-def _lanes4(W, row, j):
+def _lanes4(buf, row, j):
     """Rows row .. row + 3 of lane j, as a tuple (see `_lanes3`)."""
     b = row * LANES + j
-    return W[b], W[b + LANES], W[b + 2 * LANES], W[b + 3 * LANES]
+    return buf[b], buf[b + LANES], buf[b + 2 * LANES], buf[b + 3 * LANES]
 
 
 @inline
-def _lane_params(W, j):
+def _lane_params(buf, j):
     """The PARAM_DIM parameters of lane j, as a tuple (derivative indexes it by constants)."""
-    return (_lanes4(W, L_PARAM, j) + _lanes4(W, L_PARAM + 4, j) + _lanes4(W, L_PARAM + 8, j)
-            + _lanes4(W, L_PARAM + 12, j) + _lanes4(W, L_PARAM + 16, j))
+    return (_lanes4(buf, L_PARAM, j) + _lanes4(buf, L_PARAM + 4, j) + _lanes4(buf, L_PARAM + 8, j)
+            + _lanes4(buf, L_PARAM + 12, j) + _lanes4(buf, L_PARAM + 16, j))
 
 
 @inline
-def _lane_state(W, j):
+def _lane_state(buf, j):
     """(13-tuple rigid state, 4-tuple rotor speeds) of lane j."""
-    return ((_lanes3(W, L_STATE, j) + _lanes3(W, L_STATE + 3, j) + _lanes4(W, L_STATE + 6, j)
-             + _lanes3(W, L_STATE + 10, j)), _lanes4(W, L_STATE + 13, j))
+    return ((_lanes3(buf, L_STATE, j) + _lanes3(buf, L_STATE + 3, j) + _lanes4(buf, L_STATE + 6, j)
+             + _lanes3(buf, L_STATE + 10, j)), _lanes4(buf, L_STATE + 13, j))
 
 
 @inline
-def _lane_store(W, j, s, w):
+def _lane_store(buf, j, s, w):
     """Write the state tuples s, w into lane j (explicit indices, as `_lanes3`)."""
     b = L_STATE * LANES + j
-    W[b], W[b + LANES], W[b + 2 * LANES] = s[0], s[1], s[2]
-    W[b + 3 * LANES], W[b + 4 * LANES], W[b + 5 * LANES] = s[3], s[4], s[5]
-    W[b + 6 * LANES], W[b + 7 * LANES], W[b + 8 * LANES] = s[6], s[7], s[8]
-    W[b + 9 * LANES], W[b + 10 * LANES], W[b + 11 * LANES] = s[9], s[10], s[11]
-    W[b + 12 * LANES], W[b + 13 * LANES], W[b + 14 * LANES] = s[12], w[0], w[1]
-    W[b + 15 * LANES], W[b + 16 * LANES] = w[2], w[3]
+    buf[b], buf[b + LANES], buf[b + 2 * LANES] = s[0], s[1], s[2]
+    buf[b + 3 * LANES], buf[b + 4 * LANES], buf[b + 5 * LANES] = s[3], s[4], s[5]
+    buf[b + 6 * LANES], buf[b + 7 * LANES], buf[b + 8 * LANES] = s[6], s[7], s[8]
+    buf[b + 9 * LANES], buf[b + 10 * LANES], buf[b + 11 * LANES] = s[9], s[10], s[11]
+    buf[b + 12 * LANES], buf[b + 13 * LANES], buf[b + 14 * LANES] = s[12], w[0], w[1]
+    buf[b + 15 * LANES], buf[b + 16 * LANES] = w[2], w[3]
 
 
 @inline
-def _lane_inputs(W, j):
+def _lane_inputs(buf, j):
     """Lane j's parameters, state, command, external force and torque, and the motor lag's
     decay factors over no time, half a substep and a whole substep."""
-    p = _lane_params(W, j)
-    s, w = _lane_state(W, j)
-    e_half = W[L_DECAY * LANES + j]
+    p = _lane_params(buf, j)
+    s, w = _lane_state(buf, j)
+    e_half = buf[L_DECAY * LANES + j]
     e_start = 1.0 if p[P_TAU] > 0.0 else 0.0  # an ideal motor is at its command
-    return (p, s, w, _lanes4(W, L_CMD, j), _lanes3(W, L_FORCE, j), _lanes3(W, L_TORQUE, j),
+    return (p, s, w, _lanes4(buf, L_CMD, j), _lanes3(buf, L_FORCE, j), _lanes3(buf, L_TORQUE, j),
             e_start, e_half, e_half * e_half)
 
 
 @inline
-def _lane_finish(W, j, s, w, z0, vz0, ground):
+def _lane_finish(buf, j, s, w, z0, vz0, ground):
     """Normalise the quaternion of the new state s, apply the ground plane (z0, vz0: height
     and vertical speed before the substep), and store s and the rotor speeds w into lane j."""
     qn = math.sqrt(s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9])
@@ -206,93 +206,93 @@ def _lane_finish(W, j, s, w, z0, vz0, ground):
         # Ground plane z = 0: no penetration, no bounce, friction stops sliding.
         airborne = z0 > 0.0 or vz0 < 0.0
         t = L_TOUCH * LANES + j
-        if airborne and s[5] < 0.0 and math.isnan(W[t]):
-            W[t] = -s[5]
+        if airborne and s[5] < 0.0 and math.isnan(buf[t]):
+            buf[t] = -s[5]
         s = (s[0], s[1], 0.0, 0.0, 0.0, max(s[5], 0.0), s[6], s[7], s[8], s[9],
              0.0, 0.0, 0.0)
-    _lane_store(W, j, s, w)
+    _lane_store(buf, j, s, w)
 
 
-# One substep h of the vehicle in lane j of the buffer W, in place, one function per
+# One substep h of the vehicle in lane j of the buffer buf, in place, one function per
 # integrator (see `advance_lanes`).
 @inline
-def _substep_rk4(W, j, h, drag, ground):
-    p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(W, j)
+def _substep_rk4(buf, j, h, drag, ground):
+    p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(buf, j)
     wb = _lag(w, c, e_half)
     k1 = derivative(p, s, _lag(w, c, e_start), fe, te, drag)
     k2 = derivative(p, _axpy(s, 0.5 * h, k1), wb, fe, te, drag)
     k3 = derivative(p, _axpy(s, 0.5 * h, k2), wb, fe, te, drag)
     wc = _lag(w, c, e_full)
     k4 = derivative(p, _axpy(s, h, k3), wc, fe, te, drag)
-    _lane_finish(W, j, _rk4_sum(s, h, k1, k2, k3, k4), wc, s[2], s[5], ground)
+    _lane_finish(buf, j, _rk4_sum(s, h, k1, k2, k3, k4), wc, s[2], s[5], ground)
 
 
 @inline
-def _substep_report(W, j, h, drag, ground):
-    p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(W, j)
+def _substep_report(buf, j, h, drag, ground):
+    p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(buf, j)
     k = derivative(p, s, _lag(w, c, e_start), fe, te, drag)
-    _lane_finish(W, j, _report_step(s, h, k), _lag(w, c, e_full), s[2], s[5], ground)
+    _lane_finish(buf, j, _report_step(s, h, k), _lag(w, c, e_full), s[2], s[5], ground)
 
 
 @inline
-def _substep_euler(W, j, h, drag, ground):
-    p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(W, j)
+def _substep_euler(buf, j, h, drag, ground):
+    p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(buf, j)
     k = derivative(p, s, _lag(w, c, e_start), fe, te, drag)
-    _lane_finish(W, j, _axpy(s, h, k), _lag(w, c, e_full), s[2], s[5], ground)
+    _lane_finish(buf, j, _axpy(s, h, k), _lag(w, c, e_full), s[2], s[5], ground)
 
 
 @kernel
-def advance_lanes(W, m, dt, substeps, integ, drag, ground):
-    """One control step of `dt` [s] for the vehicles in lanes 0 .. m - 1 of the lane buffer W
+def advance_lanes(buf, m, dt, substeps, integ, drag, ground):
+    """One control step of `dt` [s] for the vehicles in lanes 0 .. m - 1 of the lane buffer buf
     (layout: `quad_env.dynamics.layout`), in place: their states, and in row L_TOUCH the
     vertical speed [m/s] at each one's first touchdown on the ground plane within the step
     (NaN if none). Commands must be clipped already. One loop over the lanes per substep and
     integrator, so that LLVM vectorizes it (it does not vectorize a loop that holds another)."""
     for j in range(m):
-        W[L_TOUCH * LANES + j] = np.nan
+        buf[L_TOUCH * LANES + j] = np.nan
     h = dt / substeps
     for _ in range(substeps):
         if integ == RK4:
             for j in range(m):
-                _substep_rk4(W, j, h, drag, ground)
+                _substep_rk4(buf, j, h, drag, ground)
         elif integ == REPORT:
             for j in range(m):
-                _substep_report(W, j, h, drag, ground)
+                _substep_report(buf, j, h, drag, ground)
         else:
             for j in range(m):
-                _substep_euler(W, j, h, drag, ground)
+                _substep_euler(buf, j, h, drag, ground)
 
 
 @inline
-def lanes_put_vehicle(W, j, p, decay):
+def lanes_put_vehicle(buf, j, p, decay):
     """A vehicle's parameters p and motor decay factor into lane j (what stays the same from
     step to step)."""
     for r in range(PARAM_DIM):
-        W[(L_PARAM + r) * LANES + j] = p[r]
-    W[L_DECAY * LANES + j] = decay
+        buf[(L_PARAM + r) * LANES + j] = p[r]
+    buf[L_DECAY * LANES + j] = decay
 
 
 @inline
-def lanes_put_state(W, j, x):
+def lanes_put_state(buf, j, x):
     """State x (17 values) into lane j."""
     for r in range(STATE_DIM):
-        W[(L_STATE + r) * LANES + j] = x[r]
+        buf[(L_STATE + r) * LANES + j] = x[r]
 
 
 @inline
-def lanes_put_inputs(W, j, c, fe):
+def lanes_put_inputs(buf, j, c, fe):
     """A step's inputs into lane j: clipped commands c (4 values), external force fe (3)."""
     for r in range(4):
-        W[(L_CMD + r) * LANES + j] = c[r]
+        buf[(L_CMD + r) * LANES + j] = c[r]
     for r in range(3):
-        W[(L_FORCE + r) * LANES + j] = fe[r]
+        buf[(L_FORCE + r) * LANES + j] = fe[r]
 
 
 @inline
-def lanes_get(W, j, x):
+def lanes_get(buf, j, x):
     """The state of lane j into x (17 values)."""
     for r in range(STATE_DIM):
-        x[r] = W[(L_STATE + r) * LANES + j]
+        x[r] = buf[(L_STATE + r) * LANES + j]
 
 
 @inline
@@ -330,11 +330,11 @@ def _run_chunk(k, params, states, cmds, fext, text, dt, substeps, integ, drag, g
     record = out.shape[0] > 0
     i0, i1 = k * CHUNK, min((k + 1) * CHUNK, n)
     m = i1 - i0
-    W = np.empty(LANE_ROWS * LANES)
+    buf = np.empty(LANE_ROWS * LANES)
     for j in range(m):
         p = params[i0 + j if params.shape[0] > 1 else 0]
-        lanes_put_vehicle(W, j, p, motor_decay(p, dt / substeps))  # once per call
-        lanes_put_state(W, j, states[i0 + j])
+        lanes_put_vehicle(buf, j, p, motor_decay(p, dt / substeps))  # once per call
+        lanes_put_state(buf, j, states[i0 + j])
     for t in range(cmds.shape[0]):
         tf = t if fext.shape[0] > 1 else 0
         tt = t if text.shape[0] > 1 else 0
@@ -345,20 +345,20 @@ def _run_chunk(k, params, states, cmds, fext, text, dt, substeps, integ, drag, g
                     and math.isfinite(ct[3])):
                 bad[0] = (t * n + i) * 4
                 for q in range(m):  # the states after the steps done
-                    lanes_get(W, q, states[i0 + q])
+                    lanes_get(buf, q, states[i0 + q])
                 return
             c = clip_cmds(ct, params[i if params.shape[0] > 1 else 0, P_WMAX])
-            lanes_put_inputs(W, j, c, fext[tf, i if fext.shape[1] > 1 else 0])
+            lanes_put_inputs(buf, j, c, fext[tf, i if fext.shape[1] > 1 else 0])
             te = text[tt, i if text.shape[1] > 1 else 0]
             for r in range(3):
-                W[(L_TORQUE + r) * LANES + j] = te[r]
-        advance_lanes(W, m, dt, substeps, integ, drag, ground)
+                buf[(L_TORQUE + r) * LANES + j] = te[r]
+        advance_lanes(buf, m, dt, substeps, integ, drag, ground)
         for j in range(m):
-            touch_out[t, i0 + j] = W[L_TOUCH * LANES + j]
+            touch_out[t, i0 + j] = buf[L_TOUCH * LANES + j]
             if record:
-                lanes_get(W, j, out[t + 1, i0 + j])
+                lanes_get(buf, j, out[t + 1, i0 + j])
     for j in range(m):
-        lanes_get(W, j, states[i0 + j])
+        lanes_get(buf, j, states[i0 + j])
 
 
 @jit_nogil
