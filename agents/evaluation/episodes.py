@@ -55,6 +55,8 @@ def run_episodes(agent, env_id: str, n_episodes: int, *, profile: str = "nominal
     limit (so that the calls add up to n_episodes x the time limit)."""
     if n_episodes < 1:
         raise ValueError(f"n_episodes must be >= 1, got {n_episodes!r}")
+    # what the agent observes (a learned agent's observation options) and the caller's kwargs
+    env_kwargs = {**getattr(agent, "obs_kwargs", {}), **env_kwargs}
     venv = make_vec(env_id, n_episodes, profile, vehicle, **env_kwargs)
     core = venv.unwrapped.core if hasattr(venv, "unwrapped") else venv.core
     wanted = range(n_episodes) if log is True else [i for i in (log or ()) if i < n_episodes]

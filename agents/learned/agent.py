@@ -26,12 +26,14 @@ class LearnedAgent:
     """
 
     def __init__(self, model, obs_norm=None, env_id: str | None = None, name: str = "learned",
-                 frame_stack: int = 1):
+                 frame_stack: int = 1, obs_kwargs: dict | None = None):
         self.model = model
         self.obs_norm = obs_norm
         self.env_id = env_id
         self.name = name
         self.frame_stack = check_frame_stack(frame_stack)
+        # the env's observation options it was trained with (`run_episodes` passes them on)
+        self.obs_kwargs = dict(obs_kwargs or {})
         self._actor = numpy_actor(model) if hasattr(model, "policy") else None
 
     def predict(self, observation, state=None, episode_start=None, deterministic=True):
@@ -102,8 +104,13 @@ class LearnedAgent:
                 raise AgentLoadError(f"{norm_path} is corrupt: {exc}") from exc
             if not getattr(obs_norm, "norm_obs", False):
                 obs_norm = None
+        from quad_env.envs.core import OBSERVATION_OPTIONS
+
+        block = conf.get("config") or {}
+        env_kwargs = block.get("env_kwargs") or {}
         agent = cls(model, obs_norm, trained_for, name or conf.get("algo", "learned"),
-                    frame_stack=(conf.get("config") or {}).get("frame_stack", 1))
+                    frame_stack=block.get("frame_stack", 1),
+                    obs_kwargs={k: env_kwargs[k] for k in OBSERVATION_OPTIONS if k in env_kwargs})
         if env_id is not None:
             agent.check_env(env_id)
         return agent
@@ -112,7 +119,7 @@ class LearnedAgent:
         """Refuse an env whose observation or action shape the model was not built for."""
         import gymnasium as gym
 
-        env = gym.make(env_id)
+        env = gym.make(env_id, **self.obs_kwargs)
         obs_space = stacked_space(env.observation_space, self.frame_stack)
         for what, mine, theirs in (("observation", self.model.observation_space, obs_space),
                                    ("action", self.model.action_space, env.action_space)):

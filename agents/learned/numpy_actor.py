@@ -9,30 +9,49 @@ from .activations import ACTIVATIONS
 NUMPY = {torch_name: fn for torch_name, fn in ACTIVATIONS.values()}  # torch.nn class -> numpy
 
 
+def _input_width(extractor) -> int | None:
+    """How many leading observation values an actor's features extractor passes on: all
+    (FlattenExtractor: None), the first `dim` (`policies.ActorSlice`), or -1 for any other."""
+    from stable_baselines3.common.torch_layers import FlattenExtractor
+
+    from .policies import ActorSlice
+
+    if isinstance(extractor, FlattenExtractor):
+        return None
+    return extractor.dim if isinstance(extractor, ActorSlice) else -1
+
+
 def numpy_actor(model):
-    """The deterministic action of an SB3 `MlpPolicy` as float32 numpy layers, or None for any
-    other policy: PPO's Gaussian mean clipped to the action bounds, SAC's squashed mean
-    rescaled to them (what `model.predict(obs, deterministic=True)` returns, within float32
-    rounding). One pass over 16 observations takes ~20 us against ~300 us for SB3's `predict`
-    (torch dispatch and the distribution objects), which is most of an evaluation's time. The
-    arrays are views of the torch parameters, so they follow training."""
+    """The deterministic action of an SB3 `MlpPolicy` (PPO, SAC, TD3, and the asymmetric
+    policies' actors) as float32 numpy layers, or None for any other policy: PPO's Gaussian
+    mean clipped to the action bounds, SAC's squashed mean and TD3's tanh output rescaled to
+    them (what `model.predict(obs, deterministic=True)` returns, within float32 rounding).
+    Several times faster than SB3's `predict` (torch dispatch and the distribution objects),
+    which is most of an evaluation's time. The arrays are views of the torch parameters, so
+    they follow training."""
     from stable_baselines3.common.distributions import DiagGaussianDistribution
     from stable_baselines3.common.policies import ActorCriticPolicy
-    from stable_baselines3.common.torch_layers import FlattenExtractor
     from stable_baselines3.sac.policies import SACPolicy
+    from stable_baselines3.td3.policies import TD3Policy
 
     policy = model.policy
     if isinstance(policy, ActorCriticPolicy):
-        if (type(policy.action_dist) is not DiagGaussianDistribution or policy.squash_output
-                or not isinstance(policy.pi_features_extractor, FlattenExtractor)):
+        if (type(policy.action_dist) is not DiagGaussianDistribution or policy.squash_output):
             return None
-        modules, squash = [*policy.mlp_extractor.policy_net, policy.action_net], False
+        width = _input_width(policy.pi_features_extractor)
+        modules = [*policy.mlp_extractor.policy_net, policy.action_net]
+        squash, rescale = False, False
     elif isinstance(policy, SACPolicy):
-        actor = policy.actor
-        if actor.use_sde or not isinstance(actor.features_extractor, FlattenExtractor):
+        if policy.actor.use_sde:
             return None
-        modules, squash = [*actor.latent_pi, actor.mu], True
+        width = _input_width(policy.actor.features_extractor)
+        modules, squash, rescale = [*policy.actor.latent_pi, policy.actor.mu], True, True
+    elif isinstance(policy, TD3Policy):  # its mu ends in a tanh
+        width = _input_width(policy.actor.features_extractor)
+        modules, squash, rescale = [*policy.actor.mu], False, True
     else:
+        return None
+    if width == -1:
         return None
     layers = []
     for m in modules:
@@ -48,10 +67,14 @@ def numpy_actor(model):
 
     def act(obs: np.ndarray) -> np.ndarray:
         x = obs.reshape(-1, obs.shape[-1]).astype(np.float32, copy=False)
+        if width is not None:
+            x = x[:, :width]
         for layer in layers:
             x = layer(x) if callable(layer) else x @ layer[0] + layer[1]
         if squash:
-            return low + 0.5 * (np.tanh(x) + 1.0) * (high - low)
+            x = np.tanh(x)
+        if rescale:
+            return low + 0.5 * (x + 1.0) * (high - low)
         return np.clip(x, low, high)
 
     return act

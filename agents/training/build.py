@@ -42,9 +42,45 @@ def build_policy_kwargs(block: dict) -> dict:
     return pk
 
 
+def build_policy(algo: str, block: dict, env) -> tuple:
+    """(policy, policy_kwargs) for the SB3 class: the block's policy name, or the asymmetric
+    policy (`agents.learned.policies`) with the actor's part of the env's observation."""
+    kwargs = build_policy_kwargs(block)
+    if block["policy"] != "AsymmetricMlpPolicy":
+        return block["policy"], kwargs
+    from agents.learned.policies import POLICIES
+
+    if algo not in POLICIES:
+        raise cfg.ConfigError(f"policy AsymmetricMlpPolicy is for {sorted(POLICIES)}, not "
+                              f"{algo!r}")
+    if block.get("frame_stack", 1) > 1:
+        raise cfg.ConfigError("policy AsymmetricMlpPolicy does not take frame_stack (use the "
+                              "env's action_history)")
+    privileged = env.get_attr("privileged_dim")[0]
+    if not privileged:
+        raise cfg.ConfigError("policy AsymmetricMlpPolicy needs env_kwargs privileged_obs: true")
+    kwargs["actor_obs_dim"] = env.observation_space.shape[0] - privileged
+    return POLICIES[algo], kwargs
+
+
+def action_noise(block: dict):
+    """The block's exploration noise (`noise_type`, `noise_std`, as rl-zoo spells them)."""
+    if "noise_type" not in block:
+        return None
+    import numpy as np
+    from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
+
+    klass = {"normal": NormalActionNoise,
+             "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}[block["noise_type"]]
+    return klass(np.zeros(4), np.full(4, float(block.get("noise_std", 0.1))))
+
+
 def hyperparameters(algo: str, block: dict) -> dict:
     names = cfg.hyperparameter_names(algo)
     hp = {k: v for k, v in block.items() if k in names}
+    noise = action_noise(block)
+    if noise is not None:
+        hp["action_noise"] = noise
     if isinstance(hp.get("train_freq"), list):
         hp["train_freq"] = tuple(hp["train_freq"])
     return hp

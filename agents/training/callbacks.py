@@ -12,6 +12,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from agents import runs
 from agents.evaluation.episodes import run_episodes
 from agents.learned import LearnedAgent
+from quad_env.envs.core import TRAINING_OPTIONS
 
 
 class SuccessEval(BaseCallback):
@@ -31,9 +32,9 @@ class SuccessEval(BaseCallback):
         self.at_start = at_start
         self.env_id, self.run_dir, self.freq = env_id, Path(run_dir), int(freq)
         self.n_episodes, self.profiles, self.seed = int(n_episodes), list(profiles), seed
+        # the evaluated episodes are the task's own: only what the policy observes is kept
         self.env_kwargs = {k: v for k, v in env_kwargs.items()
-                           if k not in ("profile", "start_spread", "random_start_time",
-                                        "profile_overrides")}
+                           if k not in ("profile", "profile_overrides", *TRAINING_OPTIONS)}
         self.best = (-np.inf, -np.inf)
         self.last_eval = 0
         self.last_success = float("nan")
@@ -107,6 +108,46 @@ class Checkpoint(BaseCallback):
         if self.num_timesteps - self.last >= self.freq:
             self.last = self.num_timesteps
             runs.save_run_state(self.model, self.run_dir, self.replay_buffer)
+        return True
+
+
+class Curriculum(BaseCallback):
+    """Reward weights that grow as training goes on (Learning to Fly's curriculum): every
+    `every` env steps each weight in `factors` is multiplied by its factor, up to its cap in
+    `caps`; the weights in force are logged (curriculum/<name>) and set on the training env by
+    `set_reward_weights`. A resumed run starts from the weights its step count implies. The
+    replay buffer keeps the rewards its transitions earned (they are not recomputed)."""
+
+    def __init__(self, every: int, factors: dict, caps: dict | None = None,
+                 start: dict | None = None):
+        super().__init__()
+        self.every, self.factors, self.caps = int(every), dict(factors), dict(caps or {})
+        self.start = dict(start or {})  # the env's weights at step 0
+        self.level = -1
+
+    def weights_at(self, timesteps: int) -> dict:
+        level = timesteps // self.every
+        out = {}
+        for k, f in self.factors.items():
+            w = self.start[k] * f ** level
+            out[k] = min(w, self.caps[k]) if k in self.caps else w
+        return out
+
+    def _apply(self) -> None:
+        level = self.num_timesteps // self.every
+        if level == self.level:
+            return
+        self.level = level
+        weights = self.weights_at(self.num_timesteps)
+        self.training_env.env_method("set_reward_weights", **weights)
+        for k, v in weights.items():
+            self.logger.record(f"curriculum/{k}", v)
+
+    def _on_training_start(self):
+        self._apply()
+
+    def _on_step(self) -> bool:
+        self._apply()
         return True
 
 

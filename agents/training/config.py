@@ -18,7 +18,7 @@ import yaml
 import quad_env
 from agents.learned.activations import ACTIVATIONS
 
-ALGOS = ("ppo", "sac")
+ALGOS = ("ppo", "sac", "td3")
 
 # key -> (expected types, meaning); the SB3 hyperparameters are checked against the class
 BLOCK_KEYS = {
@@ -34,6 +34,16 @@ BLOCK_KEYS = {
     "pretrain": ((dict,), "behaviour-cloning warm start, keys in "
                           "agents.training.pretrain.PRETRAIN_KEYS"),
     "frame_stack": ((int,), "the policy sees the last k observations (agents/learned/history.py)"),
+    "curriculum": ((dict,), "reward weights that grow in training, keys in CURRICULUM_KEYS"),
+    "noise_type": ((str,), "exploration noise of TD3 / SAC actions (rl-zoo's): normal, "
+                           "ornstein-uhlenbeck"),
+    "noise_std": ((int, float), "std of that noise, in action units"),
+}
+NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
+CURRICULUM_KEYS = {
+    "every": ((int, float), "env steps between two growths of the weights"),
+    "factors": ((dict,), "reward weight name -> factor per growth"),
+    "caps": ((dict,), "reward weight name -> the largest value it grows to"),
 }
 EVAL_KEYS = {
     "freq": ((int, float), "environment steps between evaluations"),
@@ -68,12 +78,13 @@ def algo_class(algo: str):
 
     if algo not in ALGOS:
         raise ConfigError(f"unknown algorithm {algo!r}; expected one of {list(ALGOS)}")
-    return {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
 
 
 def hyperparameter_names(algo: str) -> set[str]:
     """Keyword arguments of the SB3 class a config may set (not the ones train.py owns)."""
     owned = {"policy", "env", "policy_kwargs", "tensorboard_log", "verbose", "seed", "device",
+             "action_noise",
              "_init_setup_model", "replay_buffer_class", "replay_buffer_kwargs",
              "rollout_buffer_class", "rollout_buffer_kwargs", "stats_window_size"}
     return set(inspect.signature(algo_class(algo).__init__).parameters) - owned - {"self"}
@@ -132,12 +143,18 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
         if block[key] < 1:
             raise ConfigError(f"{where}: key {key!r} must be >= 1, got {block[key]!r}")
     block["n_timesteps"] = int(block["n_timesteps"])
+    if "noise_type" in block and block["noise_type"] not in NOISE_TYPES:
+        raise ConfigError(f"{where}: noise_type must be one of {list(NOISE_TYPES)}, got "
+                          f"{block['noise_type']!r}")
+    if "noise_std" in block and not block["noise_std"] >= 0:
+        raise ConfigError(f"{where}: key 'noise_std' must be >= 0, got {block['noise_std']!r}")
     for key, value in block.get("eval", {}).items():
         if key not in EVAL_KEYS:
             raise ConfigError(f"{where}: unknown key 'eval.{key}'; expected one of "
                               f"{sorted(EVAL_KEYS)}")
         _check_type(value, EVAL_KEYS[key][0], f"eval.{key}", where)
     _check_pretrain(block.get("pretrain"), where)
+    _check_curriculum(block.get("curriculum"), where)
     norm = block.get("normalize", False)
     if isinstance(norm, dict):
         for key, value in norm.items():
@@ -200,6 +217,28 @@ def _check_pretrain(spec: dict | None, where: str) -> None:
     if spec and spec.get("agent", "feedback") not in AGENTS:
         raise ConfigError(f"{where}: pretrain.agent must be one of {sorted(AGENTS)}, got "
                           f"{spec['agent']!r}")
+
+
+def _check_curriculum(spec: dict | None, where: str) -> None:
+    from quad_env.envs.layout import REWARD_WEIGHTS
+
+    if spec is None:
+        return
+    for key, value in spec.items():
+        if key not in CURRICULUM_KEYS:
+            raise ConfigError(f"{where}: unknown key 'curriculum.{key}'; expected one of "
+                              f"{sorted(CURRICULUM_KEYS)}")
+        _check_type(value, CURRICULUM_KEYS[key][0], f"curriculum.{key}", where)
+    if not spec.get("every", 0) >= 1 or not spec.get("factors"):
+        raise ConfigError(f"{where}: curriculum needs every >= 1 and factors, got {spec!r}")
+    for part in ("factors", "caps"):
+        for name, value in spec.get(part, {}).items():
+            if name not in REWARD_WEIGHTS:
+                raise ConfigError(f"{where}: curriculum.{part}.{name} is not a reward weight; "
+                                  f"expected one of {list(REWARD_WEIGHTS)}")
+            if isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
+                raise ConfigError(f"{where}: curriculum.{part}.{name} must be a number > 0, "
+                                  f"got {value!r}")
 
 
 def parse_set(items: list[str]) -> dict:

@@ -88,9 +88,16 @@ def stale_reasons(saved: dict, env_id: str, block: dict) -> list[str]:
     """What differs between a run's recorded env (`saved`) and the env the code builds now."""
     now = env_record(env_id, block)
     reasons = []
-    for key in ("defaults", "max_episode_steps", "observation_dim", "action_dim"):
+    for key in ("max_episode_steps", "observation_dim", "action_dim"):
         if saved.get(key) != now[key]:
             reasons.append(f"{key}: trained with {saved.get(key)!r}, now {now[key]!r}")
+    # a keyword added since is no change of the env trained on (the probe below says whether
+    # its default keeps the env as it was); a default changed or removed is
+    was = saved.get("defaults") or {}
+    changed = {k: (v, now["defaults"].get(k, "(removed)")) for k, v in was.items()
+               if now["defaults"].get(k, "(removed)") != v}
+    if changed:
+        reasons.append(f"defaults changed (trained with, now): {changed}")
     for key in ("rewards", "obs_mean"):
         was = np.asarray(saved.get("probe", {}).get(key, []), dtype=float)
         new = np.asarray(now["probe"][key])

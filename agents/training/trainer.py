@@ -14,8 +14,8 @@ import numpy as np
 from agents import runs
 
 from . import config as cfg
-from .build import build_policy_kwargs, hyperparameters, make_env
-from .callbacks import Checkpoint, Progress, SuccessEval
+from .build import build_policy, hyperparameters, make_env
+from .callbacks import Checkpoint, Curriculum, Progress, SuccessEval
 from .provenance import env_record, git_commit, versions
 
 
@@ -86,10 +86,10 @@ def _build_model(run: Run, env):
         if buffer.is_file() and hasattr(model, "load_replay_buffer"):
             model.load_replay_buffer(buffer)
         return model, env
-    model = klass(run.block["policy"], env, seed=run.seed, device="cpu", verbose=0,
+    policy, policy_kwargs = build_policy(run.algo, run.block, env)
+    model = klass(policy, env, seed=run.seed, device="cpu", verbose=0,
                   tensorboard_log=str(run.run_dir / runs.TENSORBOARD),
-                  policy_kwargs=build_policy_kwargs(run.block),
-                  **hyperparameters(run.algo, run.block))
+                  policy_kwargs=policy_kwargs, **hyperparameters(run.algo, run.block))
     return model, env
 
 
@@ -116,6 +116,13 @@ def _callbacks(run: Run, steps0: int, progress: bool, on_eval) -> tuple[list, Su
                                 at_start=steps0 == 0 and bool(block.get("pretrain")),
                                 frame_stack=block.get("frame_stack", 1), on_eval=on_eval)
     callbacks = [] if evaluator is None else [evaluator]
+    if block.get("curriculum"):
+        from quad_env.envs.reward import DEFAULT_WEIGHTS
+
+        c = block["curriculum"]
+        start = {**DEFAULT_WEIGHTS, **{k: v for k, v in block.get("env_kwargs", {}).items()
+                                       if k in DEFAULT_WEIGHTS}}
+        callbacks.append(Curriculum(c["every"], c["factors"], c.get("caps"), start))
     callbacks.append(Checkpoint(run.run_dir, block.get("checkpoint_freq", max(total // 10, 1)),
                                 run.save_replay_buffer))
     callbacks.append(Progress(total, evaluator, progress))

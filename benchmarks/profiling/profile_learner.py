@@ -21,7 +21,7 @@ import torch
 
 from agents.training import config as cfg
 from agents.training.callbacks import SuccessEval
-from agents.training.build import build_policy_kwargs, hyperparameters, make_env
+from agents.training.build import build_policy, hyperparameters, make_env
 
 SPENT: dict[str, float] = defaultdict(float)
 CALLS: dict[str, int] = defaultdict(int)
@@ -54,9 +54,9 @@ def main() -> None:
     block = cfg.load(a.algo, a.env, None, cfg.parse_set(a.set))
     steps = a.steps or int(block["n_timesteps"])
     env = make_env(a.env, block, 0)
-    model = cfg.algo_class(a.algo)(block["policy"], env, seed=0, device="cpu", verbose=0,
-                                   policy_kwargs=build_policy_kwargs(block),
-                                   **hyperparameters(a.algo, block))
+    policy, policy_kwargs = build_policy(a.algo, block, env)
+    model = cfg.algo_class(a.algo)(policy, env, seed=0, device="cpu", verbose=0,
+                                   policy_kwargs=policy_kwargs, **hyperparameters(a.algo, block))
     # the wrappers below VecNormalize (which pickles itself without them)
     timed(env.venv if hasattr(env, "venv") else env, "step_wait",
           "rollout: env step (native env + SB3 wrappers)")

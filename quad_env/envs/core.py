@@ -21,7 +21,7 @@ from . import kernels
 from . import layout as L
 from .observation import ERR_AVG_TAU, obs_low
 from .profiles import Profile, resolve
-from .reward import R_MAX  # best possible step reward
+from .reward import DEFAULT_WEIGHTS, R_MAX, best_step  # R_MAX: best step, default weights
 
 __all__ = ["QuadCore", "R_MAX", "REWARD_KEYS", "SUMMARY_KEYS", "INFO_KEYS"]
 REWARD_KEYS, SUMMARY_KEYS, INFO_KEYS = L.REWARD_KEYS, L.SUMMARY_KEYS, L.INFO_KEYS
@@ -29,6 +29,18 @@ REWARD_KEYS, SUMMARY_KEYS, INFO_KEYS = L.REWARD_KEYS, L.SUMMARY_KEYS, L.INFO_KEY
 NOISE_BLOCK = 256  # per-vehicle noise is drawn in blocks of this many steps (layout.NOISE_*)
 RESET_BLOCK = 16  # reset draws (layout.DRAW_*) in blocks of this many resets per vehicle
 MAX_START_SPREAD = 10.0  # start offsets up to 10x the task's (tilts of +/-100 deg)
+MAX_ACTION_HISTORY = 256
+# keyword arguments that change what a policy observes (an evaluation must pass them too) ...
+OBSERVATION_OPTIONS = ("action_history", "privileged_obs")
+# ... and those that only shape training episodes: their starts, ends and reward
+TRAINING_OPTIONS = ("start_spread", "random_start_time", "start_ranges", "guided_start_fraction",
+                    "max_pos_err", *L.REWARD_WEIGHTS)
+# start_ranges keys -> (the task's attribute it replaces, the factor into SI, the largest value)
+START_RANGES = {"pos_m": ("start_pos_spread", 1.0, 5.0),
+                "vel_mps": ("start_vel_spread", 1.0, 10.0),
+                "tilt_deg": ("start_att_spread", np.pi / 180.0, 90.0),
+                "rate_radps": ("start_rate_spread", 1.0, 20.0),
+                "yaw_deg": ("start_yaw_spread", np.pi / 180.0, 180.0)}
 _FLOAT32 = np.dtype(np.float32)
 
 
@@ -66,6 +78,16 @@ class QuadCore:
                  profile_overrides=None, control_hz: float = 50.0, substeps: int = 1,
                  integrator: str = "rk4", action_type: str = "normalized",
                  random_start_time: bool = False, start_spread: float | None = None,
+                 start_ranges: dict | None = None, guided_start_fraction: float = 0.0,
+                 action_history: int = 0, privileged_obs: bool = False,
+                 max_pos_err: float | None = None,
+                 position_weight: float = DEFAULT_WEIGHTS["position_weight"],
+                 velocity_weight: float = DEFAULT_WEIGHTS["velocity_weight"],
+                 heading_weight: float = DEFAULT_WEIGHTS["heading_weight"],
+                 alive_weight: float = DEFAULT_WEIGHTS["alive_weight"],
+                 rate_weight: float = DEFAULT_WEIGHTS["rate_weight"],
+                 effort_weight: float = DEFAULT_WEIGHTS["effort_weight"],
+                 crash_penalty: float = DEFAULT_WEIGHTS["crash_penalty"],
                  num_threads: int | None = None):
         if isinstance(task, str):
             if task not in TASKS:
@@ -87,12 +109,25 @@ class QuadCore:
         self.start_spread = (self.profile.start_spread if start_spread is None
                              else arguments.number("start_spread", start_spread, low=0.0,
                                                    high=MAX_START_SPREAD))
+        self.start_ranges = self._check_start_ranges(start_ranges)
+        self.guided_start_fraction = arguments.number(
+            "guided_start_fraction", guided_start_fraction, low=0.0, high=1.0)
+        self.action_history = arguments.number("action_history", action_history, low=0,
+                                               high=MAX_ACTION_HISTORY, integer=True)
+        self.privileged_obs = arguments.flag("privileged_obs", privileged_obs)
+        self.max_pos_err = (None if max_pos_err is None else arguments.number(
+            "max_pos_err", max_pos_err, low=0.0, low_open=True))
+        weights = dict(zip(L.REWARD_WEIGHTS, (position_weight, velocity_weight, heading_weight,
+                                              alive_weight, rate_weight, effort_weight,
+                                              crash_penalty), strict=True))
+        self.reward_weights = {k: arguments.number(k, v, low=0.0) for k, v in weights.items()}
         span = task.reference.start_span if random_start_time else 0.0
         self._check_fits(span, control_hz, profile)
         self.w_hover = self.params.hover_rotor_speed
         self.w_max = self.params.omega_max
         self._obs_lo = self.obs_low().astype(np.float64)
         self.obs_dim = len(self._obs_lo)
+        self.privileged_dim = L.PRIVILEGED_DIM if self.privileged_obs else 0
         self.env_consts = self._env_constants(substeps, integ)
         self.task_consts = task.constants()
         self.start_consts = self._start_constants(substeps, span)
@@ -109,6 +144,40 @@ class QuadCore:
         self._link()
         compilation.announce("the env step", kernels.step)
 
+    @staticmethod
+    def _check_start_ranges(ranges) -> dict:
+        """start_ranges as {key: value in SI}: the task's start spreads it replaces."""
+        if ranges is None:
+            return {}
+        if not isinstance(ranges, dict):
+            raise TypeError(f"start_ranges must be a dict of {sorted(START_RANGES)}, got "
+                            f"{ranges!r}")
+        unknown = sorted(set(ranges) - set(START_RANGES), key=str)
+        if unknown:
+            raise ValueError(f"unknown start_ranges key(s) {unknown}; expected some of "
+                             f"{sorted(START_RANGES)}")
+        return {k: arguments.number(f"start_ranges[{k!r}]", v, low=0.0,
+                                    high=START_RANGES[k][2]) * START_RANGES[k][1]
+                for k, v in ranges.items()}
+
+    def set_reward_weights(self, **weights) -> None:
+        """Change reward weights (`layout.REWARD_WEIGHTS` names) from the next step on, e.g. a
+        training curriculum; ValueError naming an unknown one, TypeError/ValueError for a bad
+        value (nothing changes then)."""
+        unknown = sorted(set(weights) - set(L.REWARD_WEIGHTS))
+        if unknown:
+            raise ValueError(f"unknown reward weight(s) {unknown}; expected some of "
+                             f"{list(L.REWARD_WEIGHTS)}")
+        checked = {k: arguments.number(k, v, low=0.0) for k, v in weights.items()}
+        self.reward_weights.update(checked)
+        for k, v in checked.items():
+            self.env_consts[L.E_WEIGHTS + L.REWARD_WEIGHTS.index(k)] = v
+        self.env_consts[L.E_R_MAX] = best_step(self.reward_weights)
+
+    def _start_spread_of(self, key: str) -> float:
+        """The start offset's half-width of `key` (START_RANGES) at start_spread 1 [SI]."""
+        return self.start_ranges.get(key, getattr(self.task, START_RANGES[key][0]))
+
     def _check_fits(self, span: float, control_hz: float, profile) -> None:
         """MemoryError at once where the buffers of this core would not fit."""
         n, prof, task = self.n, self.profile, self.task
@@ -118,8 +187,9 @@ class QuadCore:
             f"{task.name} with num_envs={n}, control_hz={control_hz:g}, profile {profile!r}",
             # the table, and the reference sampler's arrays while it is filled (~20 per row)
             8 * ((1 + len(task.preview_s)) * L.REF_DIM * table_rows + 40 * table_rows
-                 + n * (noise_rows * L.NOISE_DIM + RESET_BLOCK * L.RESET_DRAWS
-                        + L.ENV_LANE_ROWS + L.EP_DIM + 4 * dynamics.STATE_DIM
+                 + n * (noise_rows * L.NOISE_DIM + RESET_BLOCK * (L.RESET_DRAWS + 1)
+                        + L.ENV_LANE_ROWS + L.EP_DIM + 4 * self.action_history
+                        + 4 * dynamics.STATE_DIM
                         + 4 * (prof.action_delay_steps + 1)
                         + 3 * (self.obs_low().size + L.INFO_DIM + L.COUNT_DIM + L.FLAG_DIM))
                  + n * 2000 / 8))  # a Generator per vehicle
@@ -142,17 +212,26 @@ class QuadCore:
         ec[L.E_OBS_POS], ec[L.E_OBS_VEL] = prof.obs_noise_pos, prof.obs_noise_vel
         ec[L.E_OBS_RATE] = prof.obs_noise_rate
         ec[L.E_NOISE], ec[L.E_DELAY] = prof.per_step_noise, prof.action_delay_steps
+        ec[L.E_WEIGHTS:L.E_WEIGHTS + len(L.REWARD_WEIGHTS)] = [
+            self.reward_weights[k] for k in L.REWARD_WEIGHTS]
+        ec[L.E_R_MAX] = best_step(self.reward_weights)
+        ec[L.E_MAX_POS_ERR] = self.max_pos_err or 0.0
+        ec[L.E_ACT_HIST] = self.action_history
+        ec[L.E_OBS_ACT_HIST] = self.obs_dim - self.privileged_dim - 4 * self.action_history
+        ec[L.E_PRIVILEGED] = self.privileged_obs
+        ec[L.E_OBS_PRIVILEGED] = self.obs_dim - self.privileged_dim
         return ec
 
     def _start_constants(self, substeps: int, span: float) -> np.ndarray:
         """The start constants (`layout.S_*`): start distribution and parameter mismatch."""
         prof, task, sp = self.profile, self.task, self.start_spread
         sc = np.zeros(L.S_DIM)
-        sc[L.S_POS_SPREAD] = sp * task.start_pos_spread
-        sc[L.S_VEL_SPREAD] = sp * task.start_vel_spread
-        sc[L.S_ATT_SPREAD] = sp * task.start_att_spread
-        sc[L.S_RATE_SPREAD] = sp * task.start_rate_spread
-        sc[L.S_YAW_SPREAD], sc[L.S_ON_GROUND] = sp * task.start_yaw_spread, task.start_on_ground
+        sc[L.S_POS_SPREAD] = sp * self._start_spread_of("pos_m")
+        sc[L.S_VEL_SPREAD] = sp * self._start_spread_of("vel_mps")
+        sc[L.S_ATT_SPREAD] = sp * self._start_spread_of("tilt_deg")
+        sc[L.S_RATE_SPREAD] = sp * self._start_spread_of("rate_radps")
+        sc[L.S_YAW_SPREAD] = sp * self._start_spread_of("yaw_deg")
+        sc[L.S_ON_GROUND] = task.start_on_ground
         sc[L.S_W_HOVER], sc[L.S_AIRBORNE_H] = self.w_hover, task.airborne_height
         sc[L.S_RANDOMIZE], sc[L.S_MASS] = prof.randomizes_params, prof.mass
         sc[L.S_INERTIA] = prof.inertia
@@ -160,13 +239,14 @@ class QuadCore:
         sc[L.S_WIND] = prof.wind_mean_n
         sc[L.S_SUBSTEP_DT] = self.dt / substeps  # the substep h of motor_decay(p, h)
         sc[L.S_SPAN_STEPS] = span / self.dt  # start rows: floor(uniform draw * this)
+        sc[L.S_GUIDED] = self.guided_start_fraction
         return sc
 
     def _allocate(self) -> None:
         """The arrays the compiled step works on (layouts: `layout`)."""
         n, prof = self.n, self.profile
         self.state = np.zeros((n, dynamics.STATE_DIM))
-        self.episode = np.zeros((n, L.EP_DIM))
+        self.episode = np.zeros((n, L.EP_DIM + 4 * self.action_history))
         self.episode[:, L.EP_TOUCHDOWN] = np.nan
         self.episode[:, L.EP_ACC:L.EP_ACC + checks.A_DIM] = checks.A_FRESH
         self.rngs: list[np.random.Generator] = []  # one per vehicle: `set_rngs` (reset)
@@ -183,7 +263,9 @@ class QuadCore:
         self._noisy = bool(prof.per_step_noise)
         noise_rows = NOISE_BLOCK if self._noisy else 1  # one unused row without noise
         self.noise = np.zeros((n, noise_rows, L.NOISE_DIM))
-        self.draws = np.zeros((n, RESET_BLOCK, L.RESET_DRAWS))
+        # (one more draw per reset for the guided starts: without them, the draws are as before)
+        draws = L.RESET_DRAWS + (self.guided_start_fraction > 0)
+        self.draws = np.zeros((n, RESET_BLOCK, draws))
         # next row of each vehicle's noise block and of its reset-draw block (views of one
         # array: one argument of the compiled step)
         self._cursors = np.array([np.full(n, NOISE_BLOCK), np.full(n, RESET_BLOCK)])
@@ -284,7 +366,7 @@ class QuadCore:
     # ---- spaces ------------------------------------------------------------------------------
     def obs_low(self) -> np.ndarray:
         """Lower bounds of the observation (the upper bounds are their negatives)."""
-        return obs_low(self.task)
+        return obs_low(self.task, self.action_history, self.privileged_obs)
 
     def action_bounds(self) -> tuple[float, float]:
         return (-1.0, 1.0) if self.action_type == "normalized" else (0.0, self.w_max)

@@ -28,7 +28,7 @@ from ..tasks import checks as C
 from ..threads import DONE, atomic_add, claim
 from . import layout as L
 from .observation import observe
-from .reward import CRASH_PENALTY, flight_terms, landing_bonus
+from .reward import flight_terms, landing_bonus
 from .tracking import tracking_errors
 
 # info rows: floats, counts, flags
@@ -79,6 +79,12 @@ def _act_one(i, j, lane, a, state, params, episode, noise, noise_idx, delay, env
     c2, e2 = _command(a[i, 2], env_consts)
     c3, e3 = _command(a[i, 3], env_consts)
     lane[L.LANE_EFFORT * DL.LANES + j] = 0.25 * (e0 * e0 + e1 * e1 + e2 * e2 + e3 * e3)
+    nh = int(env_consts[L.E_ACT_HIST])
+    if nh > 0:  # the last nh actions (as the effort term sees them), newest first
+        h0 = L.EP_ACT_HIST
+        for r in range(4 * nh - 1, 3, -1):
+            episode[i, h0 + r] = episode[i, h0 + r - 4]
+        episode[i, h0], episode[i, h0 + 1], episode[i, h0 + 2], episode[i, h0 + 3] = e0, e1, e2, e3
     if env_consts[L.E_NOISE] > 0 and env_consts[L.E_ACT_NOISE] > 0:
         an, nr = env_consts[L.E_ACT_NOISE], L.NOISE_ROTOR
         c0, c1 = c0 * (1.0 + an * noise[i, q, nr]), c1 * (1.0 + an * noise[i, q, nr + 1])
@@ -117,10 +123,11 @@ def _is_finite(s, w):
 
 
 @inline
-def _terminate(i, s, touch, r22, finite, episode, task_consts):
+def _terminate(i, s, err, touch, r22, finite, episode, task_consts, env_consts):
     """(crashed, landed, touchdown, touchdown that is a crash) of vehicle i this step; marks it
-    airborne once above the task's airborne height."""
-    out_of_volume = False
+    airborne once above the task's airborne height. Leaving the flight volume, or the sphere
+    of E_MAX_POS_ERR around the reference where set, is a crash."""
+    out_of_volume = 0.0 < env_consts[L.E_MAX_POS_ERR] < err
     for r in range(3):
         out_of_volume = (out_of_volume or s[r] < task_consts[C.C_VOL_LO + r]
                          or s[r] > task_consts[C.C_VOL_HI + r])
@@ -138,14 +145,14 @@ def _terminate(i, s, touch, r22, finite, episode, task_consts):
 
 
 @inline
-def _landing(i, s, touch, r22, t, dt, landed, crash_td, episode, acc, task_consts):
+def _landing(i, s, touch, r22, t, dt, landed, crash_td, episode, acc, task_consts, r_max):
     """The Maneuver's landing: the bonus of a landing (`reward.landing_bonus`), the task's
     touchdown check, the touchdown speed kept for the summary."""
     bonus = 0.0
     ok, quality = C.landing_quality(task_consts, s, touch, r22)
     if landed:
         bonus = landing_bonus(t, task_consts[C.C_T_REF_LAND], task_consts[C.C_DURATION], dt,
-                              quality)
+                              quality, r_max)
         if ok:
             acc[C.A_TD_OK] = 1.0
     if landed or crash_td:
@@ -227,17 +234,20 @@ def _evaluate_one(i, j, lane, state, episode, noise, noise_idx, ref, ends, task_
         s, w = SAFE_STATE, STOPPED
     rot, heading, e_pos, e_vel, yaw_e, phase = tracking_errors(s, ref, k)
     yaw_err = yaw_e[2]
-    crashed, landed, td, crash_td = _terminate(i, s, touch, rot[8], finite, episode, task_consts)
     err = math.sqrt(e_pos[0] ** 2 + e_pos[1] ** 2 + e_pos[2] ** 2)
+    crashed, landed, td, crash_td = _terminate(i, s, err, touch, rot[8], finite, episode,
+                                               task_consts, env_consts)
     ev = math.sqrt(e_vel[0] ** 2 + e_vel[1] ** 2 + e_vel[2] ** 2)
     om2 = s[10] ** 2 + s[11] ** 2 + s[12] ** 2
     r0 = r1 = r2 = r3 = r4 = r5 = 0.0  # scalars, written into the info row once (no views)
     if finite:
-        r0, r1, r2, r3, r4, r5 = flight_terms(err, ev, yaw_e[0], yaw_err, om2, effort)
-    r6 = -CRASH_PENALTY if crashed else 0.0
+        r0, r1, r2, r3, r4, r5 = flight_terms(err, ev, yaw_e[0], yaw_err, om2, effort,
+                                              env_consts)
+    r6 = -env_consts[L.RW_CRASH] if crashed else 0.0
     acc = episode[i, L.EP_ACC:L.EP_ACC + C.A_DIM]
     if task_consts[C.C_ON_GROUND] > 0:
-        r6 += _landing(i, s, touch, rot[8], t, dt, landed, crash_td, episode, acc, task_consts)
+        r6 += _landing(i, s, touch, rot[8], t, dt, landed, crash_td, episode, acc, task_consts,
+                       env_consts[L.E_R_MAX])
     rew = r0 + r1 + r2 + r3 + r4 + r5 + r6
     C.check_step(task_consts, acc, t, dt, s[0:3], s[3:6], yaw_err, heading, e_pos, phase)
     _metrics(i, episode, err, yaw_err, w, rew, landed, env_consts)
@@ -417,8 +427,17 @@ def _signed(x):
 @inline
 def _start_state(x, r, start_consts, s):
     """The start state from the uniform draws x (layout: `layout.DRAW_*`) around reference row
-    r, into s; whether it starts in the air (1.0) or on the ground (0.0)."""
+    r, into s; whether it starts in the air (1.0) or on the ground (0.0). A guided start (a
+    fraction S_GUIDED of them) is the reference's own position, velocity and yaw, level, with
+    no rates."""
     air = 0.0 if start_consts[L.S_ON_GROUND] > 0 and r[L.REF_POS + 2] <= 1e-9 else 1.0
+    if start_consts[L.S_GUIDED] > 0 and x[L.DRAW_GUIDED] < start_consts[L.S_GUIDED]:
+        for q in range(3):
+            s[q] = r[L.REF_POS + q]
+            s[3 + q] = air * r[L.REF_VEL + q]
+            s[10 + q] = 0.0
+        s[6], s[7], s[8], s[9] = euler_zyx_to_quat_scalar(0.0, 0.0, r[L.REF_YAW])
+        return air
     for q in range(3):
         s[q] = r[L.REF_POS + q] + air * _signed(x[L.DRAW_POS + q]) * start_consts[L.S_POS_SPREAD]
         s[3 + q] = air * (r[L.REF_VEL + q]
@@ -464,6 +483,14 @@ def _reset_one(i, x, ref0, start_consts, packed, packed_all, state, episode, del
     b = episode[i]
     for q in range(b.shape[0]):
         b[q] = 0.0
+    if start_consts[L.S_RANDOMIZE] > 0:  # the mismatch as drawn (the privileged observation)
+        m = L.EP_MISMATCH
+        b[m] = start_consts[L.S_MASS] * _signed(x[L.DRAW_MASS])
+        for q in range(3):
+            b[m + 1 + q] = start_consts[L.S_INERTIA] * _signed(x[L.DRAW_INERTIA + q])
+        b[m + 4] = start_consts[L.S_KT] * _signed(x[L.DRAW_KT])
+        b[m + 5] = start_consts[L.S_KM] * _signed(x[L.DRAW_KM])
+        b[m + 6] = start_consts[L.S_TAU] * _signed(x[L.DRAW_TAU])
     mag, ang = x[L.DRAW_WIND] * start_consts[L.S_WIND], x[L.DRAW_WIND + 1] * 2.0 * np.pi
     b[L.EP_WIND], b[L.EP_WIND + 1] = mag * math.cos(ang), mag * math.sin(ang)
     b[L.EP_TOUCHDOWN] = np.nan

@@ -20,7 +20,11 @@ EP_SQ_ERR, EP_MAX_ERR, EP_MAX_HEAD, EP_ENERGY, EP_RETURN, EP_TOUCHDOWN = 9, 10, 
 EP_AIRBORNE, EP_LANDED = 15, 16  # flags 1/0: climbed above the airborne height; has landed
 EP_K, EP_STEPS = 17, 18  # reference index k (t = k dt) and steps in this episode (integers)
 EP_ACC = 19  # 19:23 the task's accumulators (quad_env.tasks.checks A_*)
-EP_DIM = EP_ACC + A_DIM
+# 23:30 the episode's parameter mismatch, relative: mass, Ixx, Iyy, Izz, k_t, k_m, motor tau
+EP_MISMATCH = EP_ACC + A_DIM
+MISMATCH_DIM = 7
+EP_ACT_HIST = EP_MISMATCH + MISMATCH_DIM  # then the last k actions, newest first (4 k values)
+EP_DIM = EP_ACT_HIST  # without an action history
 
 # ---- per-step noise (N, NOISE_BLOCK, NOISE_DIM) standard normal, one row per step
 NOISE_GUST = 0  # 0:3 gust innovation
@@ -40,6 +44,7 @@ DRAW_MASS, DRAW_INERTIA = 13, 14  # mass factor; 14:17 inertia factors
 DRAW_KT, DRAW_KM, DRAW_TAU = 17, 18, 19  # thrust, moment coefficient and motor lag factors
 DRAW_WIND = 20  # 20:22 mean wind magnitude and direction
 RESET_DRAWS = 22
+DRAW_GUIDED = 22  # with a guided-start fraction only: whether the episode starts on the reference
 
 # ---- lane buffers (N / LANES, ENV_LANE_ROWS * LANES) float64: the dynamics' rows
 # (quad_env.dynamics.layout), then the env's own per step
@@ -59,6 +64,11 @@ OBS_ERR_AVG = 27  # 27:30 recent mean of the observed position error [m]
 OBS_BASE_DIM = 30
 # per preview time: reference minus own position 0:3, velocity 3:6, sin and cos of the yaw 6:8
 OBS_PREVIEW_DIM = 8
+# Options at the end of the observation: the action history (4 k values, newest first), then
+# the privileged block (for critics): true position error 0:3, true velocity error 3:6, true
+# body rates 6:9, disturbance force (wind and gust, world) 9:12, the parameter mismatch 12:19.
+PRIV_POS_ERR, PRIV_VEL_ERR, PRIV_RATES, PRIV_FORCE, PRIV_MISMATCH = 0, 3, 6, 9, 12
+PRIVILEGED_DIM = PRIV_MISMATCH + MISMATCH_DIM
 
 # ---- reference tables (1 + previews, K, REF_DIM): row k = the reference at t = k dt (+ h)
 REF_POS, REF_VEL, REF_YAW, REF_PHASE, REF_COS, REF_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
@@ -85,15 +95,27 @@ BOOL_KEYS = STEP_BOOL_KEYS + SUMMARY_BOOL_KEYS
 INFO_DIM, COUNT_DIM, FLAG_DIM = len(FLOAT_KEYS), len(INT_KEYS), len(BOOL_KEYS)
 INFO_ROW = {k: j for keys in (FLOAT_KEYS, INT_KEYS, BOOL_KEYS) for j, k in enumerate(keys)}
 
-# ---- env constants `env_consts` (float64): time step, dynamics, action map, perturbations
+# ---- env constants `env_consts` (float64): time step, dynamics, action map, perturbations,
+# reward weights, observation options
 (E_DT, E_SUBSTEPS, E_INTEG, E_DRAG, E_W_HOVER, E_W_MAX, E_NORMALIZED, E_N_PREV, E_PHASE_OBS,
  E_N_PHASES, E_ERR_DECAY, E_KT_NOMINAL, E_BATTERY_WH, E_ACT_NOISE, E_GUST_STD, E_GUST_PHI,
  E_OBS_POS, E_OBS_VEL, E_OBS_RATE, E_NOISE, E_DELAY, E_MAX_STEPS) = range(22)
-E_DIM = 22  # E_MAX_STEPS: the vector env's time limit (0: none)
+# E_MAX_STEPS: the vector env's time limit (0: none)
+E_WEIGHTS = 22  # 22:29 the reward weights, in REWARD_WEIGHTS order
+(E_MAX_POS_ERR, E_ACT_HIST, E_OBS_ACT_HIST, E_PRIVILEGED, E_OBS_PRIVILEGED,
+ E_R_MAX) = range(29, 35)
+E_DIM = 35  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
+# actions in the history, E_OBS_ACT_HIST and E_OBS_PRIVILEGED where they start in the
+# observation; E_R_MAX: the best step reward (the landing bonus pays it per step)
+# the reward's weights, as the env's keyword arguments name them
+REWARD_WEIGHTS = ("position_weight", "velocity_weight", "heading_weight", "alive_weight",
+                  "rate_weight", "effort_weight", "crash_penalty")
+RW_POS, RW_VEL, RW_HEAD, RW_ALIVE, RW_RATE, RW_EFFORT, RW_CRASH = range(E_WEIGHTS, E_WEIGHTS + 7)
 
 # ---- start constants `start_consts` (float64): start distribution and parameter mismatch;
 # spreads are already scaled by the start_spread factor
 (S_POS_SPREAD, S_VEL_SPREAD, S_ATT_SPREAD, S_RATE_SPREAD, S_YAW_SPREAD, S_ON_GROUND,
  S_W_HOVER, S_AIRBORNE_H, S_RANDOMIZE, S_MASS, S_INERTIA, S_KT, S_KM, S_TAU,
- S_WIND, S_SUBSTEP_DT, S_SPAN_STEPS) = range(17)
-S_DIM = 17  # S_SUBSTEP_DT: dt / substeps [s]; S_SPAN_STEPS: start rows span, in steps
+ S_WIND, S_SUBSTEP_DT, S_SPAN_STEPS, S_GUIDED) = range(18)
+S_DIM = 18  # S_SUBSTEP_DT: dt / substeps [s]; S_SPAN_STEPS: start rows span, in steps;
+# S_GUIDED: the fraction of episodes that start on the reference, at rest, level

@@ -16,8 +16,12 @@ ERR_AVG_TAU = 2.0
 POS_ERR_MAX, VEL_MAX, RATE_MAX = 10.0, 20.0, 40.0
 
 
-def obs_low(task) -> np.ndarray:
-    """Lower bounds of `task`'s observation (the upper bounds are their negatives), float32."""
+FORCE_MAX = 10.0  # bound of the privileged disturbance force [N]
+
+
+def obs_low(task, action_history: int = 0, privileged: bool = False) -> np.ndarray:
+    """Lower bounds of `task`'s observation (the upper bounds are their negatives), float32,
+    with the options at its end: `action_history` actions, the privileged block."""
     parts = [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, VEL_MAX), np.ones(9),
              np.full(3, RATE_MAX), np.ones(4), np.ones(2), np.full(3, POS_ERR_MAX)]
     assert sum(map(len, parts)) == L.OBS_BASE_DIM  # what the compiled step writes first
@@ -25,6 +29,10 @@ def obs_low(task) -> np.ndarray:
         parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.ones(2)]
     if task.phase_obs:
         parts += [np.ones(task.n_phases), np.full(3, POS_ERR_MAX), np.ones(2)]
+    parts.append(np.ones(4 * action_history))
+    if privileged:
+        parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, RATE_MAX),
+                  np.full(3, FORCE_MAX), np.ones(L.MISMATCH_DIM)]
     return -np.concatenate(parts).astype(np.float32)
 
 
@@ -112,3 +120,24 @@ def observe(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, q, ep
         _put3(obs, i, j, obs_lo, e[L.REF_POS] - px, e[L.REF_POS + 1] - py, e[L.REF_POS + 2] - pz)
         obs[i, j + 3] = _clip(-se, obs_lo[j + 3])
         obs[i, j + 4] = _clip(ce, obs_lo[j + 4])
+    nh = int(env_consts[L.E_ACT_HIST])
+    if nh > 0:
+        j, h0 = int(env_consts[L.E_OBS_ACT_HIST]), L.EP_ACT_HIST
+        for r in range(4 * nh):
+            obs[i, j + r] = episode[i, h0 + r]
+    if env_consts[L.E_PRIVILEGED] > 0:
+        _privileged(i, s, e_pos, e_vel, episode, obs_lo, obs, int(env_consts[L.E_OBS_PRIVILEGED]))
+
+
+@inline
+def _privileged(i, s, e_pos, e_vel, episode, obs_lo, obs, j):
+    """The privileged block (`layout.PRIV_*`) of vehicle i's observation, from offset j: the
+    noise-free errors and rates, the disturbance force and the parameter mismatch."""
+    _put3(obs, i, j + L.PRIV_POS_ERR, obs_lo, e_pos[0], e_pos[1], e_pos[2])
+    _put3(obs, i, j + L.PRIV_VEL_ERR, obs_lo, e_vel[0], e_vel[1], e_vel[2])
+    _put3(obs, i, j + L.PRIV_RATES, obs_lo, s[10], s[11], s[12])
+    g, w = L.EP_GUST, L.EP_WIND
+    _put3(obs, i, j + L.PRIV_FORCE, obs_lo, episode[i, w] + episode[i, g],
+          episode[i, w + 1] + episode[i, g + 1], episode[i, w + 2] + episode[i, g + 2])
+    for r in range(L.MISMATCH_DIM):
+        obs[i, j + L.PRIV_MISMATCH + r] = episode[i, L.EP_MISMATCH + r]

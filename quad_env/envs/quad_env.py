@@ -47,7 +47,16 @@ ENV_DOC = """
     | Maneuver: 57:60 | end point of the current phase minus position | m |
     | Maneuver: 60:62 | sin, cos of the end yaw minus yaw | - |
 
-    Hover: 30 values; Circle: 46; Maneuver: 62.
+    Hover: 30 values; Circle: 46; Maneuver: 62. Options append, in this order:
+
+    | option | values | observation |
+    |---|---|---|
+    | `action_history=k` | 4 k | the last k actions as applied (clipped to [-1, 1]; `rotor_speed` actions as their normalized deviation from hover), newest first; zeros (hover) at a reset |
+    | `privileged_obs=True` | 19 | for critics only (asymmetric actor-critic): noise-free position error [m], velocity error [m/s] and body rates [rad/s] (3 each), the disturbance force, wind plus gust, world [N] (3), the episode's relative parameter mismatch (mass, Ixx, Iyy, Izz, k_t, k_m, motor tau) |
+
+    The envs' `privileged_dim` is the length of the privileged block (0 without it): an actor
+    takes `obs[..., :-privileged_dim]`, a critic all of it (`agents.learned.policies`). Offsets:
+    `quad_env.envs.layout` (`OBS_*`, `PRIV_*`).
 
     ## Rewards
     reward = position + velocity + heading + alive + rates + effort + terminal, each in
@@ -60,6 +69,11 @@ ENV_DOC = """
     landing softly is worth as much as flying on, and landing ahead of the reference's
     touchdown (37 s) pays less, nothing from 2 s early. Every non-terminal step is worth at
     least 0.1, so crashing early never pays.
+    The weights are keyword arguments (Gymnasium's `*_weight` convention), defaults as above:
+    `position_weight` 1, `velocity_weight` 0.3, `heading_weight` 0.4, `alive_weight` 0.2,
+    `rate_weight` 0.02, `effort_weight` 0.05 (the caps 0.05 stay), `crash_penalty` 10; the
+    landing bonus pays the best step of the weights given. `set_reward_weights(**w)` changes
+    them from the next step on (a training curriculum).
 
     ## Starting State
     Hover: at rest at (0, 0, 1), yaw 0, rotors at hover speed. Circle: at rest at (2, 0, 1)
@@ -69,12 +83,17 @@ ENV_DOC = """
     yaw, +/-0.3 s rad/s body rates. `random_start_time=True` starts at a uniformly drawn time
     of the reference on the control grid (Maneuver: its 37 s; Circle: the lead-in and one lap):
     the training curriculum. (The reference is tabulated per control step; times are k dt.)
+    Training starts: `start_ranges` replaces the half-widths above at s = 1 (keys `pos_m`,
+    `vel_mps`, `tilt_deg` (roll and pitch each), `rate_radps`, `yaw_deg`); with
+    `guided_start_fraction` f, a fraction f of the episodes starts on the reference itself
+    (its position, velocity and yaw, level, no rates).
 
     ## Episode End
     Terminated: crash (ground contact for Hover and Circle; Maneuver: touchdown faster than
     0.5 m/s or tilted beyond 30 deg), tilt beyond 60 deg, leaving the flight volume
-    (Hover/Circle |x|, |y| <= 6 m; Maneuver -3 .. 8 m; z <= 5 m), non-finite state; Maneuver:
-    landed (touchdown after climbing above 0.2 m). Truncated: the registered time limit at
+    (Hover/Circle |x|, |y| <= 6 m; Maneuver -3 .. 8 m; z <= 5 m) or, with `max_pos_err` d,
+    a position error beyond d [m] (a training option), non-finite state; Maneuver: landed
+    (touchdown after climbing above 0.2 m). Truncated: the registered time limit at
     50 Hz: Hover 6000 steps (120 s), Circle 3250 (65 s), Maneuver 3000 (60 s); pass
     `max_episode_steps` to `gymnasium.make` to change it (also when changing `control_hz`).
     Every step's info carries the running episode summary, `info["is_success"]` (success if
@@ -96,6 +115,12 @@ ENV_DOC = """
     | action_type | "normalized" | or "rotor_speed" (rad/s) |
     | start_spread | profile's | scale of the random start offsets, 0 to 10 |
     | random_start_time | False | start at a random time of the reference |
+    | start_ranges | None | start offset half-widths replacing the task's (Starting State) |
+    | guided_start_fraction | 0 | share of episodes that start on the reference |
+    | max_pos_err | None | terminate beyond this position error [m] |
+    | action_history | 0 | append the last k actions to the observation |
+    | privileged_obs | False | append the privileged block (for critics) |
+    | position_weight ... crash_penalty | see Rewards | the reward's weights |
     | render_mode | None | "rgb_array" (frames, `quad_env.envs.rendering`) or "human" (live rerun viewer) |
     | render_size | (640, 480) | frame width and height [pixels] |
 
@@ -122,6 +147,9 @@ ENV_DOC = """
         summary in every step's info, `final_info` as SyncVectorEnv, `num_threads`
       - the heading reward's peaked term is sharper, exp(-|e_yaw| / 0.07 rad) (was 0.35): a
         10 deg yaw offset cost PPO Hover policies little, and failed their 5 deg bound
+      - training options, off by default (the defaults are the same env, bit for bit):
+        `action_history`, `privileged_obs`, `start_ranges`, `guided_start_fraction`,
+        `max_pos_err`, the reward weights and `set_reward_weights`
 """
 
 
@@ -163,6 +191,7 @@ class QuadEnv(gym.Env):
         self.task_name = task
         self.kwargs = dict(kwargs)
         self.core = QuadCore(task, 1, **kwargs)
+        self.privileged_dim = self.core.privileged_dim  # the observation's last values
         lo, hi = self.core.action_bounds()
         self.action_space = gym.spaces.Box(np.float32(lo), np.float32(hi), (4,), np.float32)
         low = self.core.obs_low()
@@ -199,6 +228,10 @@ class QuadEnv(gym.Env):
         if self._view is not None:
             self._view.advance(restarted=False)
         return obs, reward, self._ended, False, info
+
+    def set_reward_weights(self, **weights) -> None:
+        """Change reward weights from the next step on (`QuadCore.set_reward_weights`)."""
+        self.core.set_reward_weights(**weights)
 
     def render(self):
         if self._view is None:
@@ -273,6 +306,7 @@ class QuadVectorEnv(VectorEnv):
         self.task_name = task
         self.kwargs = dict(kwargs)
         self.core = QuadCore(task, self.num_envs, **kwargs)
+        self.privileged_dim = self.core.privileged_dim  # the observation's last values
         self.max_episode_steps = max_episode_steps
         self.core.set_time_limit(max_episode_steps)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode,
@@ -398,6 +432,10 @@ class QuadVectorEnv(VectorEnv):
             for view in self._views:
                 view.advance(restarted=bool(restarted[view.i]))
         return obs, res.reward, terminated, truncated, infos
+
+    def set_reward_weights(self, **weights) -> None:
+        """Change reward weights of every sub-env from the next step on (a curriculum)."""
+        self.core.set_reward_weights(**weights)
 
     def render(self):
         if not self._views:

@@ -1,7 +1,9 @@
 """The reward, compiled: its weights and the per-step terms (formulas: the env docstring).
 
-Every term is bounded so that a step of flight is always worth more than zero and crashing early
-never pays.
+With the default weights every term is bounded so that a step of flight is always worth more
+than zero and crashing early never pays. The weights are the env's keyword arguments
+(`DEFAULT_WEIGHTS`, Gymnasium's `*_weight` convention), held in the env constants
+(`layout.RW_*`).
 """
 
 from __future__ import annotations
@@ -9,6 +11,7 @@ from __future__ import annotations
 import math
 
 from ..compilation import inline
+from . import layout as L
 
 # position: a broad term (a gradient from far away) and a sharp one (precision pays)
 W_POS, SCALE_POS, SCALE_POS_FINE = 1.0, 0.25, 0.05
@@ -20,11 +23,19 @@ W_ALIVE = 0.2
 W_RATE, RATE_CAP = 0.02, 0.05  # -min(0.02 |omega|^2, 0.05)
 W_EFFORT, EFFORT_CAP = 0.05, 0.05  # -min(0.05 mean(a_dev^2), 0.05)
 CRASH_PENALTY = 10.0
+DEFAULT_WEIGHTS = dict(zip(L.REWARD_WEIGHTS, (W_POS, W_VEL, W_HEAD, W_ALIVE, W_RATE, W_EFFORT,
+                                              CRASH_PENALTY), strict=True))
 # Maneuver landing bonus: full from the reference's touchdown time on, zero this long before
 # it [s]. Over 2 s, the bonus gained by waiting (~1,300 per s) matches what a discount of 0.99
 # per 20 ms step takes from it, so a learner has no reason to land early.
 LANDING_RAMP_S = 2.0
-R_MAX = W_POS + W_VEL + W_HEAD + W_ALIVE  # best possible step
+R_MAX = W_POS + W_VEL + W_HEAD + W_ALIVE  # best possible step (default weights)
+
+
+def best_step(weights: dict) -> float:
+    """The best possible step reward with these weights (the landing bonus pays it per step)."""
+    return (weights["position_weight"] + weights["velocity_weight"] + weights["heading_weight"]
+            + weights["alive_weight"])
 # exp(-e / 0.05) = exp(-e / 0.25) ** 5: one exp for both position terms
 POS_FINE_POWER = round(SCALE_POS / SCALE_POS_FINE)
 assert abs(SCALE_POS / SCALE_POS_FINE - POS_FINE_POWER) < 1e-12
@@ -40,25 +51,26 @@ def _pow_int(x, n):
 
 
 @inline
-def flight_terms(err, ev, cos_yaw_err, yaw_err, om2, effort):
+def flight_terms(err, ev, cos_yaw_err, yaw_err, om2, effort, ec):
     """The six terms of a step in flight (position, velocity, heading, alive, rates, effort)
     from the position and velocity error norms [m, m/s], the yaw error (its cosine and angle
-    [rad]), |omega|^2 [rad^2/s^2] and the mean squared action deviation."""
+    [rad]), |omega|^2 [rad^2/s^2], the mean squared action deviation, and the weights in the
+    env constants `ec`."""
     broad = math.exp(-err / SCALE_POS)
-    r0 = W_POS * 0.5 * (broad + _pow_int(broad, POS_FINE_POWER))  # with the fine term
-    r1 = W_VEL * math.exp(-ev / SCALE_VEL)
-    r2 = W_HEAD * (0.5 * math.exp(-abs(yaw_err) / SCALE_YAW) + 0.25 * (1.0 + cos_yaw_err))
-    r3 = W_ALIVE
-    r4 = -min(W_RATE * om2, RATE_CAP)
-    r5 = -min(W_EFFORT * effort, EFFORT_CAP)
+    r0 = ec[L.RW_POS] * 0.5 * (broad + _pow_int(broad, POS_FINE_POWER))  # with the fine term
+    r1 = ec[L.RW_VEL] * math.exp(-ev / SCALE_VEL)
+    r2 = ec[L.RW_HEAD] * (0.5 * math.exp(-abs(yaw_err) / SCALE_YAW) + 0.25 * (1.0 + cos_yaw_err))
+    r3 = ec[L.RW_ALIVE]
+    r4 = -min(ec[L.RW_RATE] * om2, RATE_CAP)
+    r5 = -min(ec[L.RW_EFFORT] * effort, EFFORT_CAP)
     return r0, r1, r2, r3, r4, r5
 
 
 @inline
-def landing_bonus(t, t_ref, duration, dt, quality):
+def landing_bonus(t, t_ref, duration, dt, quality, r_max):
     """The Maneuver's bonus for landing at time t [s] with `quality` in [0, 1]: the best step
     reward for every step left of the episode from the reference's touchdown t_ref on, fading
     to nothing for touchdowns up to LANDING_RAMP_S ahead of it, so that rushing to the pad
-    never pays, discounted or not."""
+    never pays, discounted or not; r_max: the best step reward (`best_step`)."""
     ramp = min(max(1.0 - (t_ref - t) / LANDING_RAMP_S, 0.0), 1.0)
-    return ramp * quality * R_MAX * max(duration - max(t, t_ref), 0.0) / dt
+    return ramp * quality * r_max * max(duration - max(t, t_ref), 0.0) / dt

@@ -63,3 +63,34 @@ def test_numpy_actor_follows_training_and_declines_other_policies():
     np.testing.assert_array_equal(LearnedAgent(sde).predict(obs)[0],
                                   sde.predict(obs, deterministic=True)[0])
 
+
+
+def test_numpy_actor_equals_sb3_predict_for_td3_and_the_asymmetric_policies():
+    """TD3's tanh actor, and actors that see only the observation's leading part (the critics
+    see the privileged block too): the same actions as predict, and the privileged values
+    change nothing the actor does."""
+    from stable_baselines3 import TD3
+
+    from agents.learned.policies import AsymmetricSACPolicy, AsymmetricTD3Policy
+
+    env = gym.make("quad_env/Hover-v0", privileged_obs=True, action_history=2)
+    dim = env.observation_space.shape[0] - env.unwrapped.privileged_dim
+    assert dim == 30 + 8
+    kw = {"net_arch": [32, 16]}
+    models = [TD3("MlpPolicy", env, device="cpu", seed=1, buffer_size=10, policy_kwargs=kw)]
+    for algo, policy in ((SAC, AsymmetricSACPolicy), (TD3, AsymmetricTD3Policy)):
+        models.append(algo(policy, env, device="cpu", seed=1, buffer_size=10,
+                           policy_kwargs={**kw, "actor_obs_dim": dim}))
+    rng = np.random.default_rng(0)
+    obs = (rng.standard_normal((64, env.observation_space.shape[0])) * 3).astype(np.float32)
+    for model in models:
+        act = numpy_actor(model)
+        assert act is not None
+        want, _ = model.predict(obs, deterministic=True)
+        np.testing.assert_allclose(act(obs), want, atol=2e-5, rtol=1e-5)
+        if model is not models[0]:
+            assert model.policy.actor.features_dim == dim
+            assert model.policy.critic.features_extractor.features_dim == obs.shape[1]
+            other = obs.copy()
+            other[:, dim:] += 1.0
+            np.testing.assert_array_equal(model.predict(other, deterministic=True)[0], want)

@@ -230,9 +230,53 @@ def test_sac_warm_start_fits_the_actor_and_both_critics():
 
 
 def test_shipped_configs_load_for_every_env():
-    import quad_env
+    from agents.loading import SHIPPED
 
-    for algo in cfg.ALGOS:
-        for env_id in quad_env.ENVS:
+    for algo, env_ids in SHIPPED.items():
+        for env_id in env_ids:
             block = cfg.load(algo, env_id)
             assert block["n_timesteps"] > 0 and block["eval"]["n_episodes"] > 0
+
+
+def test_td3_with_an_asymmetric_critic_a_curriculum_and_observation_options(tmp_path):
+    """A TD3 block with the asymmetric policy, privileged observations, an action history, a
+    termination sphere and a curriculum trains through train.py; the run folder's agent makes
+    its evaluation env with the same observation options (not the training-only ones), and
+    the curriculum's weights reach the env and the logs."""
+    conf = tmp_path / "td3.yaml"
+    conf.write_text(yaml.safe_dump({"quad_env/Hover-v0": {
+        "policy": "AsymmetricMlpPolicy", "n_envs": 4, "n_timesteps": 600,
+        "normalize": {"norm_obs": True, "norm_reward": False},
+        "learning_starts": 100, "batch_size": 32, "buffer_size": 1000, "train_freq": 1,
+        "gradient_steps": 1, "noise_type": "normal", "noise_std": 0.1,
+        "max_episode_steps": 60,
+        "policy_kwargs": {"net_arch": [16, 16], "activation_fn": "tanh",
+                          "optimizer_kwargs": {"fused": True}},
+        "env_kwargs": {"profile": "perturbed", "privileged_obs": True, "action_history": 2,
+                       "max_pos_err": 1.0, "guided_start_fraction": 0.1},
+        "curriculum": {"every": 200, "factors": {"position_weight": 2.0},
+                       "caps": {"position_weight": 3.0}},
+        "eval": {"n_episodes": 2, "freq": 300, "profiles": ["perturbed"]},
+        "checkpoint_freq": 300}}))
+    run = tmp_path / "run"
+    r = train("--algo", "td3", "--env", "quad_env/Hover-v0", "--conf", str(conf),
+              "--run-dir", str(run))
+    assert r.returncode == 0, r.stderr
+    agent = LearnedAgent.load(run, "quad_env/Hover-v0")
+    assert agent.obs_kwargs == {"action_history": 2, "privileged_obs": True}
+    assert agent.model.policy.actor.features_dim == 30 + 8
+    assert agent._actor is not None  # the numpy fast path
+    res = run_episodes(agent, "quad_env/Hover-v0", 2, profile="perturbed",
+                       max_episode_steps=30)
+    assert len(res.episodes) == 2
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    events = EventAccumulator(str(next((run / "tb").iterdir()))).Reload()
+    weights = [e.value for e in events.Scalars("curriculum/position_weight")]
+    assert weights[0] == 1.0 and max(weights) == 3.0  # 1, 2, then capped at 3
+    bad = yaml.safe_load(conf.read_text())
+    bad["quad_env/Hover-v0"]["curriculum"]["factors"] = {"altitude_weight": 1.2}
+    conf.write_text(yaml.safe_dump(bad))
+    r = train("--algo", "td3", "--env", "quad_env/Hover-v0", "--conf", str(conf),
+              "--run-dir", str(tmp_path / "bad"))
+    assert r.returncode == 2 and "altitude_weight" in r.stderr

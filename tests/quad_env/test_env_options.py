@@ -1,0 +1,175 @@
+"""The env's training options: action history, the privileged block, start ranges and guided
+starts, the termination sphere, reward weights (and changing them), each against what its
+docstring states; every option off is the default env, bit for bit."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env
+
+import quad_env
+from quad_env.envs import layout as L
+from quad_env.envs.reward import DEFAULT_WEIGHTS
+
+HOVER = "quad_env/Hover-v0"
+
+
+def rollout(env_id, steps=60, seed=3, n=None, **kwargs):
+    rng = np.random.default_rng(0)
+    if n is None:
+        env = gym.make(env_id, **kwargs)
+        obs, _ = env.reset(seed=seed)
+        out = [(obs, None, None)]
+        for _ in range(steps):
+            a = (0.2 * rng.standard_normal(4)).astype(np.float32)
+            obs, r, te, tr, info = env.step(a)
+            out.append((obs, r, info, a))
+            if te:
+                break
+        return env, out
+    env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", **kwargs)
+    obs, _ = env.reset(seed=seed)
+    return env, obs
+
+
+def test_every_option_at_its_default_is_the_default_env():
+    _, a = rollout(HOVER, profile="perturbed")
+    _, b = rollout(HOVER, profile="perturbed", action_history=0, privileged_obs=False,
+                   max_pos_err=None, guided_start_fraction=0.0, start_ranges={},
+                   **DEFAULT_WEIGHTS)
+    assert len(a) == len(b)
+    for (oa, ra, ia, *_), (ob, rb, ib, *_) in zip(a, b, strict=True):
+        assert np.array_equal(oa, ob) and ra == rb and (ia is None or ia == ib)
+
+
+def test_action_history_is_the_last_clipped_actions_newest_first():
+    k = 3
+    env, steps = rollout(HOVER, action_history=k)
+    base = 30
+    assert env.observation_space.shape == (base + 4 * k,)
+    obs0 = steps[0][0]
+    assert np.all(obs0[base:] == 0.0)  # nothing applied yet: hover
+    actions = [np.clip(s[3], -1, 1) for s in steps[1:]]
+    for t in range(1, len(steps)):
+        want = [actions[t - 1 - j] if t - 1 - j >= 0 else np.zeros(4) for j in range(k)]
+        np.testing.assert_allclose(steps[t][0][base:], np.concatenate(want), atol=1e-7)
+    # the actor's part is the plain env's observation, step by step
+    _, plain = rollout(HOVER)
+    for (o, *_), (p, *_) in zip(steps, plain, strict=True):
+        assert np.array_equal(o[:base], p)
+
+
+def test_privileged_block_is_the_true_state_disturbance_and_mismatch():
+    n = 300
+    env, obs = rollout(HOVER, n=n, profile="perturbed", privileged_obs=True)
+    core = env.unwrapped.core
+    assert env.unwrapped.privileged_dim == L.PRIVILEGED_DIM == 19
+    for _ in range(5):
+        obs, *_ = env.step(np.zeros((n, 4), np.float32))
+    p = obs[:, -L.PRIVILEGED_DIM:].astype(np.float64)
+    s = core.state
+    np.testing.assert_allclose(p[:, L.PRIV_POS_ERR:L.PRIV_POS_ERR + 3], s[:, 0:3] - [0, 0, 1],
+                               atol=1e-6)  # noise-free, unlike the observed error
+    assert not np.allclose(obs[:, 0:3], p[:, 0:3], atol=1e-4)
+    np.testing.assert_allclose(p[:, L.PRIV_VEL_ERR:L.PRIV_VEL_ERR + 3], s[:, 3:6], atol=1e-6)
+    np.testing.assert_allclose(p[:, L.PRIV_RATES:L.PRIV_RATES + 3], s[:, 10:13], atol=1e-6)
+    ep = core.episode
+    force = ep[:, L.EP_WIND:L.EP_WIND + 3] + ep[:, L.EP_GUST:L.EP_GUST + 3]
+    np.testing.assert_allclose(p[:, L.PRIV_FORCE:L.PRIV_FORCE + 3], force, atol=1e-6)
+    mismatch = p[:, L.PRIV_MISMATCH:]
+    for j, col in enumerate((0, 1, 2, 3, 5, 6, 8)):  # mass, Ixx..Izz, k_t, k_m, tau
+        ratio = core.packed_all[:, col] / core.packed[0, col]
+        np.testing.assert_allclose(mismatch[:, j], ratio - 1.0, atol=1e-6)
+    assert env.single_observation_space.contains(obs[0])
+    # nominal: no mismatch, no disturbance
+    env, obs = rollout(HOVER, n=4, privileged_obs=True)
+    assert np.all(obs[:, -L.PRIVILEGED_DIM + L.PRIV_FORCE:] == 0.0)
+
+
+def test_start_ranges_replace_the_tasks_spreads_and_guided_starts_sit_on_the_reference():
+    n = 2000
+    env, _ = rollout(HOVER, n=n, profile="perturbed",
+                     start_ranges={"pos_m": 0.05, "tilt_deg": 60.0, "vel_mps": 1.0})
+    s = env.unwrapped.core.state
+    off = np.abs(s[:, 0:3] - [0, 0, 1])
+    assert off.max() <= 0.05 and off.max() > 0.049
+    assert np.abs(s[:, 3:6]).max() <= 1.0 and np.abs(s[:, 3:6]).max() > 0.98
+    tilt = np.degrees(np.arccos(1 - 2 * (s[:, 7] ** 2 + s[:, 8] ** 2)))
+    assert tilt.max() > 55.0 and tilt.max() <= 85.0  # roll and pitch each up to 60 deg
+    env, _ = rollout(HOVER, n=n, profile="perturbed", guided_start_fraction=0.25)
+    s = env.unwrapped.core.state
+    guided = np.all(s[:, 0:3] == [0, 0, 1], axis=1)
+    assert 0.2 < guided.mean() < 0.3
+    assert np.all(s[guided, 3:6] == 0) and np.all(s[guided, 10:13] == 0)
+    np.testing.assert_allclose(s[guided, 6:10], [[1, 0, 0, 0]] * guided.sum(), atol=1e-15)
+    for bad, match in (({"spin": 1}, "unknown start_ranges"), ({"pos_m": -1}, "pos_m"),
+                       ({"tilt_deg": 120}, "tilt_deg")):
+        with pytest.raises(ValueError, match=match):
+            gym.make(HOVER, start_ranges=bad)
+    with pytest.raises(ValueError, match="guided_start_fraction"):
+        gym.make(HOVER, guided_start_fraction=1.5)
+
+
+def test_max_pos_err_ends_the_episode_as_a_crash_beyond_the_sphere():
+    env = gym.make(HOVER, max_pos_err=0.3)
+    env.reset(seed=0)
+    up = np.full(4, 0.3, np.float32)  # climbs away from the set point
+    for _ in range(500):
+        obs, r, te, tr, info = env.step(up)
+        if te:
+            break
+    assert te and info["crashed"] and 0.3 < info["pos_err"] < 0.35
+    assert info["reward_terminal"] == -DEFAULT_WEIGHTS["crash_penalty"]
+    assert not info["is_success"]
+
+
+def test_reward_weights_scale_their_terms_and_can_change_mid_training():
+    w = {"position_weight": 2.0, "velocity_weight": 0.0, "heading_weight": 0.1,
+         "alive_weight": 1.0, "rate_weight": 0.0, "effort_weight": 0.0, "crash_penalty": 3.0}
+    _, a = rollout(HOVER, steps=20)
+    _, b = rollout(HOVER, steps=20, **w)
+    for (_, _, ia, *_), (_, rb, ib, *_) in zip(a[1:], b[1:], strict=True):
+        assert ib["reward_position"] == pytest.approx(2.0 * ia["reward_position"])
+        assert ib["reward_velocity"] == 0.0 and ib["reward_rates"] == 0.0
+        assert ib["reward_heading"] == pytest.approx(0.25 * ia["reward_heading"])
+        assert ib["reward_alive"] == 1.0
+        assert rb == pytest.approx(sum(ib["reward_" + k] for k in L.REWARD_KEYS))
+    env = gym.make_vec(HOVER, num_envs=2, vectorization_mode="vector_entry_point")
+    env.reset(seed=0)
+    env.unwrapped.set_reward_weights(alive_weight=0.5)
+    _, _, _, _, info = env.step(np.zeros((2, 4), np.float32))
+    assert np.all(info["reward_alive"] == 0.5)
+    with pytest.raises(ValueError, match="unknown reward weight"):
+        env.unwrapped.set_reward_weights(altitude_weight=1.0)
+    with pytest.raises(ValueError, match="alive_weight"):
+        env.unwrapped.set_reward_weights(alive_weight=-1.0)
+    with pytest.raises(ValueError, match="position_weight"):
+        gym.make(HOVER, position_weight=float("nan"))
+
+
+@pytest.mark.parametrize("env_id", list(quad_env.ENVS))
+def test_gymnasium_check_env_with_every_option(env_id):
+    env = gym.make(env_id, profile="perturbed", action_history=4, privileged_obs=True,
+                   guided_start_fraction=0.1, max_pos_err=2.0,
+                   start_ranges={"tilt_deg": 30.0})
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_vector_env_with_options_equals_single_envs():
+    kw = dict(profile="perturbed", action_history=2, privileged_obs=True,
+              guided_start_fraction=0.3, max_pos_err=0.6, start_spread=2.0)
+    n, steps = 5, 80
+    venv = gym.make_vec(HOVER, num_envs=n, vectorization_mode="vector_entry_point",
+                        max_episode_steps=40, **kw)
+    sync = gym.make_vec(HOVER, num_envs=n, vectorization_mode="sync", max_episode_steps=40,
+                        **kw)
+    rng = np.random.default_rng(1)
+    oa, _ = venv.reset(seed=7)
+    ob, _ = sync.reset(seed=7)
+    assert np.array_equal(oa, ob)
+    for _ in range(steps):
+        a = (0.3 * rng.standard_normal((n, 4))).astype(np.float32)
+        oa, ra, ta, tra, _ = venv.step(a)
+        ob, rb, tb, trb, _ = sync.step(a)
+        assert np.array_equal(oa, ob) and np.array_equal(ra, rb)
+        assert np.array_equal(ta, tb) and np.array_equal(tra, trb)
