@@ -24,5 +24,11 @@ quad_env/Hover-v0:
   max_episode_steps: 500  # 10 s episodes; evaluated over the full 120 s
   # ended 1 m from the set point (a training option: the evaluated task is the full one)
   env_kwargs: {profile: perturbed, max_pos_err: 1.0}
+  # precision and heading pay more as training goes on (seed 0: 100 % / 69 % at 200 k steps,
+  # 0 % / 0 % without it; TD3 then does not settle: docs/training.md)
+  curriculum:
+    every: 100000
+    factors: {position_weight: 1.2, heading_weight: 1.3}
+    caps: {position_weight: 3.0, heading_weight: 2.0}
   eval: {freq: 50000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 100000
