@@ -232,7 +232,9 @@ def test_sac_warm_start_fits_the_actor_and_both_critics():
 def test_shipped_configs_load_for_every_env():
     from agents.loading import SHIPPED
 
-    for algo, env_ids in SHIPPED.items():
+    for algo in cfg.ALGOS:  # every recipe, and one for every shipped policy
+        env_ids = [k for k in cfg.load_file(cfg.default_conf(algo)) if not k.startswith("_")]
+        assert set(SHIPPED[algo]) <= set(env_ids) and env_ids
         for env_id in env_ids:
             block = cfg.load(algo, env_id)
             assert block["n_timesteps"] > 0 and block["eval"]["n_episodes"] > 0
