@@ -63,6 +63,17 @@ def build_policy(algo: str, block: dict, env) -> tuple:
     return POLICIES[algo], kwargs
 
 
+class LinearSchedule:
+    """SB3's learning-rate schedule from `start` down to 0 at the end of the run (a class, so
+    that a saved model's schedule pickles by reference)."""
+
+    def __init__(self, start: float):
+        self.start = float(start)
+
+    def __call__(self, progress_remaining: float) -> float:
+        return progress_remaining * self.start
+
+
 def action_noise(block: dict):
     """The block's exploration noise (`noise_type`, `noise_std`, as rl-zoo spells them)."""
     if "noise_type" not in block:
@@ -81,6 +92,9 @@ def hyperparameters(algo: str, block: dict) -> dict:
     noise = action_noise(block)
     if noise is not None:
         hp["action_noise"] = noise
+    if isinstance(hp.get("learning_rate"), str):  # "lin_<start>": to 0 over the run
+        start = cfg.linear_schedule_start(hp["learning_rate"])
+        hp["learning_rate"] = LinearSchedule(start)
     if isinstance(hp.get("train_freq"), list):
         hp["train_freq"] = tuple(hp["train_freq"])
     return hp

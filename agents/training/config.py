@@ -184,6 +184,12 @@ def _check_hyperparameter(algo: str, key: str, value, where: str):
             raise ConfigError(f"{where}: key 'train_freq' must be an int >= 1 or [n, 'step' | "
                               f"'episode'], got {value!r}")
         return value
+    if key == "learning_rate" and isinstance(value, str):  # rl-zoo's linear schedule
+        rate = linear_schedule_start(value)
+        if rate is None or not rate > 0:
+            raise ConfigError(f"{where}: key 'learning_rate' must be a number > 0 or "
+                              f"'lin_<start>' (decaying linearly to 0), got {value!r}")
+        return value
     if isinstance(value, dict | list):
         raise ConfigError(f"{where}: hyperparameter {key!r} must be a plain value, got "
                           f"{value!r}")
@@ -203,6 +209,16 @@ def _check_hyperparameter(algo: str, key: str, value, where: str):
             rng = f"{'(' if open_low else '['}{low}, {'inf)' if high is None else f'{high}]'}"
             raise ConfigError(f"{where}: key {key!r} must be in {rng}, got {value!r}")
     return value
+
+
+def linear_schedule_start(value: str) -> float | None:
+    """The start of an rl-zoo linear schedule "lin_<start>" (None if `value` is not one)."""
+    if not value.startswith("lin_"):
+        return None
+    try:
+        return float(value[4:])
+    except ValueError:
+        return None
 
 
 def _check_pretrain(spec: dict | None, where: str) -> None:

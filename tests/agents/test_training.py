@@ -248,6 +248,7 @@ def test_td3_with_an_asymmetric_critic_a_curriculum_and_observation_options(tmp_
     conf = tmp_path / "td3.yaml"
     conf.write_text(yaml.safe_dump({"quad_env/Hover-v0": {
         "policy": "AsymmetricMlpPolicy", "n_envs": 4, "n_timesteps": 600,
+        "learning_rate": "lin_1e-3",
         "normalize": {"norm_obs": True, "norm_reward": False},
         "learning_starts": 100, "batch_size": 32, "buffer_size": 1000, "train_freq": 1,
         "gradient_steps": 1, "noise_type": "normal", "noise_std": 0.1,
@@ -268,6 +269,8 @@ def test_td3_with_an_asymmetric_critic_a_curriculum_and_observation_options(tmp_
     assert agent.obs_kwargs == {"action_history": 2, "privileged_obs": True}
     assert agent.model.policy.actor.features_dim == 30 + 8
     assert agent._actor is not None  # the numpy fast path
+    schedule = agent.model.lr_schedule  # rl-zoo's lin_: linear from 1e-3 to 0
+    assert schedule(1.0) == pytest.approx(1e-3) and schedule(0.25) == pytest.approx(2.5e-4)
     res = run_episodes(agent, "quad_env/Hover-v0", 2, profile="perturbed",
                        max_episode_steps=30)
     assert len(res.episodes) == 2
