@@ -7,7 +7,9 @@ With no arguments: every task, the shipped PPO and SAC policies and both analyti
 both profiles. Episodes of one agent, task and profile (a group) run side by side on the native
 vector env, seeded seed, seed + 1, ... (episode i equals a single env reset with seed + i). A
 profile without randomness (nominal) gives the same episode for every seed: it runs once per
-agent and task. Results are written as each group finishes; Ctrl-C keeps what finished.
+agent and task. Results are written as each group finishes; Ctrl-C, SIGTERM and SIGHUP keep
+what finished (exit 130, 143, 129); a folder another evaluation writes into is refused (exit 2);
+a write that fails (full disk) exits 1 with the path and the free space, earlier groups kept.
 """
 
 from __future__ import annotations
@@ -18,8 +20,10 @@ import time
 from pathlib import Path
 
 import quad_env
+from agents import interrupts
 from agents.evaluation.main_job import MainJob, check_out, make_groups
 from agents.learned import AgentLoadError
+from agents.runs import FolderBusy
 from agents.loading import NAMES
 from quad_env import vehicles
 from quad_env.envs.profiles import PROFILES
@@ -77,6 +81,7 @@ def parse(argv):
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     a = parse(argv)
+    interrupts.handle_signals()
     import torch
 
     torch.set_num_threads(a.threads)  # small MLPs: threads beyond one wait on each other
@@ -94,7 +99,11 @@ def main(argv=None) -> int:
     job = MainJob(groups, out, episodes=a.episodes, seed=a.seed, vehicle=a.vehicle,
                   record=a.record, plots=not a.no_plots, progress=not a.no_progress,
                   argv=argv, skipped=skipped)
-    return job.run()
+    try:
+        return job.run()
+    except FolderBusy as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
 
 
 if __name__ == "__main__":

@@ -4,9 +4,10 @@
         --space configs/sweeps/ppo_circle.yaml --num-samples 8 --scheduler asha --out sweeps/circle
 
 Without --space: the config's own block over the seeds (a seed-robustness study). Search-space
-format and outputs: `agents/training/sweep.py`. Ctrl-C stops the sweep; `--resume` continues it from
---out. A cluster: `ray start --head` on one machine, `ray start --address=HEAD:6379` on the
-others, then this command with `--address auto` on any of them.
+format and outputs: `agents/training/sweep.py`. Ctrl-C, SIGTERM and SIGHUP stop the sweep as
+Ray Tune stops on Ctrl-C; `--resume` continues it from --out. A cluster: `ray start --head` on
+one machine, `ray start --address=HEAD:6379` on the others, then this command with
+`--address auto` on any of them.
 """
 
 from __future__ import annotations
@@ -15,6 +16,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from agents import interrupts
 from agents.training import config as cfg
 from agents.training.sweep import SweepError, load_space, main_print, parse_seeds
 
@@ -46,6 +48,7 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     p = build_parser()
     a = p.parse_args(argv)
+    interrupts.forward_to_sigint()  # SIGTERM, SIGHUP: Ray Tune's own graceful stop
     try:  # everything checked before Ray starts
         if a.num_samples < 1:
             raise SweepError(f"--num-samples must be >= 1, got {a.num_samples}")

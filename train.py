@@ -3,8 +3,11 @@
     python train.py --algo ppo --env quad_env/Hover-v0 [--seed N] [--n-timesteps N]
         [--conf FILE] [--set key=value ...] [--run-dir DIR] [--resume RUN_DIR]
 
-Run folder layout: `agents/runs.py`. Ctrl-C saves the model and statistics and prints the
-resume command.
+Run folder layout: `agents/runs.py`. Ctrl-C, SIGTERM and SIGHUP save the model and statistics,
+mark meta.json "interrupted" and print the resume command; the exit status is then 130 (Ctrl-C),
+143 (SIGTERM) or 129 (SIGHUP). A folder another process is training into is refused (exit 2),
+as are bad flags and configs; a write that fails (full disk) exits 1 with the path and the free
+space, the last checkpoint kept.
 """
 
 from __future__ import annotations
@@ -12,6 +15,7 @@ from __future__ import annotations
 import argparse
 import sys
 
+from agents import interrupts
 from agents.runs import RunFolderError
 from agents.training import config as cfg
 
@@ -50,9 +54,10 @@ def parse(argv):
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     a = parse(argv)
-    from agents.training.trainer import train  # (torch and SB3: after the flags are checked)
-
+    interrupts.handle_signals()
     try:
+        from agents.training.trainer import train  # (torch and SB3: after the flags)
+
         run = train(a.algo, a.env, seed=a.seed, n_timesteps=a.n_timesteps, conf=a.conf,
                     overrides=cfg.parse_set(a.set), run_dir=a.run_dir, resume=a.resume,
                     threads=a.threads, progress=not a.no_progress,
@@ -60,8 +65,11 @@ def main(argv=None) -> int:
     except (cfg.ConfigError, RunFolderError, FileExistsError, FileNotFoundError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP: saved, resumable
+        return interrupts.exit_code(exc)
+    except OSError as exc:  # a write that failed (quad_env.files.WriteError and SB3's own)
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
     print(f"run folder: {run}")
     return 0
 

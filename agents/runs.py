@@ -12,27 +12,68 @@ A run folder is self-describing:
     best/              model and stats of the best evaluation (the shipped policy); score.txt
     evaluations.csv    evaluation history (success rate, RMSE, return per profile)
     tb/                TensorBoard logs
+    .lock              held by the process that writes the folder (`owned`)
+
+Every file is written whole or not at all (a temporary file renamed over it), so a kill at any
+instant leaves a folder that loads or resumes, or is refused with a clear message.
 """
 
 from __future__ import annotations
 
+import contextlib
+import csv
+import io
 import json
+import os
 import time
 import zipfile
 from pathlib import Path
 
 import yaml
 
-from .files import write_atomic
+from quad_env.files import WriteError, describe_free, write_atomic
 
 MODEL, NORM, CONFIG, META = "model.zip", "vecnormalize.pkl", "config.yaml", "meta.json"
 REPLAY_BUFFER, EVALUATIONS, BEST, SCORE = ("replay_buffer.pkl", "evaluations.csv", "best",
                                            "score.txt")
 TENSORBOARD = "tb"
+LOCK = ".lock"
 
 
 class RunFolderError(ValueError):
     """A run folder (or a file in it) that is missing, corrupt or not a run's."""
+
+
+class FolderBusy(RunFolderError):
+    """A folder another process is writing (its lock is held)."""
+
+
+@contextlib.contextmanager
+def owned(folder: Path, what: str = "run folder"):
+    """Hold `folder`'s advisory lock (`fcntl.flock` on folder/.lock) while the block runs:
+    FolderBusy, naming the process that holds it, when another one does. The kernel drops a
+    lock with its process, so one left by a killed process (SIGKILL, power loss) blocks
+    nothing. Creates the folder."""
+    import fcntl
+
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    f = open(folder / LOCK, "a+")  # noqa: SIM115  (held for the block)
+    try:
+        try:
+            fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            f.seek(0)
+            holder = f.read().strip() or "another process"
+            raise FolderBusy(f"{folder} is in use: the {what} is being written by process "
+                             f"{holder}; wait for it, stop it, or use another folder") from None
+        f.seek(0)
+        f.truncate()
+        f.write(str(os.getpid()))
+        f.flush()
+        yield folder
+    finally:
+        f.close()  # (releases the lock)
 
 
 def default_run_dir(algo: str, env_id: str, seed: int) -> Path:
@@ -56,18 +97,27 @@ def read_config(run_dir: Path) -> dict:
 
 
 def save_run_state(model, folder: Path, replay_buffer: bool = False) -> None:
-    """Model, normalisation stats (and the replay buffer when asked) into `folder`."""
+    """Model, normalisation stats (and the replay buffer when asked) into `folder`, each through
+    a temporary file renamed over the old one (an interrupt never leaves half a model); a
+    write that fails raises `quad_env.files.WriteError` naming the file and the free space."""
     folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / ("tmp_" + MODEL)
-    model.save(tmp)
-    tmp.replace(folder / MODEL)  # atomic: an interrupt never leaves half a model
+    _save_renamed(model.save, folder / MODEL)
     venv = model.get_vec_normalize_env()
     if venv is not None:
-        tmp = folder / ("tmp_" + NORM)
-        venv.save(tmp)
-        tmp.replace(folder / NORM)
+        _save_renamed(venv.save, folder / NORM)
     if replay_buffer and hasattr(model, "save_replay_buffer"):
-        model.save_replay_buffer(folder / REPLAY_BUFFER)
+        _save_renamed(model.save_replay_buffer, folder / REPLAY_BUFFER)
+
+
+def _save_renamed(save, path: Path) -> None:
+    tmp = path.with_name("tmp_" + path.name)
+    try:
+        save(tmp)
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise WriteError(exc.errno, f"could not write {path}: {exc.strerror or exc} "
+                                    f"({describe_free(path)})") from exc
 
 
 def read_best_score(run_dir: Path) -> tuple[float, float] | None:
@@ -81,7 +131,21 @@ def read_best_score(run_dir: Path) -> tuple[float, float] | None:
 
 
 def write_best_score(run_dir: Path, score: tuple[float, float]) -> None:
-    (run_dir / BEST / SCORE).write_text(f"{score[0]} {score[1]} return")
+    write_atomic(run_dir / BEST / SCORE, f"{score[0]} {score[1]} return")
+
+
+def append_evaluation(run_dir: Path, row: dict) -> None:
+    """One row more in evaluations.csv, the header first in a new file (the file rewritten
+    whole: a kill never leaves half a row)."""
+    path = run_dir / EVALUATIONS
+    buf = io.StringIO()
+    if path.is_file():
+        buf.write(path.read_text())
+    w = csv.DictWriter(buf, fieldnames=list(row), lineterminator="\r\n")
+    if buf.tell() == 0:
+        w.writeheader()
+    w.writerow(row)
+    write_atomic(path, buf.getvalue())
 
 
 def read_run(run_dir: Path) -> tuple[dict, dict]:

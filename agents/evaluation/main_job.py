@@ -13,11 +13,13 @@ from pathlib import Path
 
 import gymnasium as gym
 
+from agents import interrupts, runs
 from agents.learned import AgentLoadError
 from agents.loading import NAMES, load_agent
 from agents.training.provenance import git_commit
 from quad_env.envs.profiles import PROFILES
 from quad_env.envs.recording import write_rrd
+from quad_env.files import describe_free, free_space
 
 from .episodes import run_episodes
 from .plots import plot_task
@@ -101,9 +103,16 @@ class MainJob:
         self.logs_by_task: dict[tuple, dict] = {}
 
     def warn_size(self) -> None:
-        if self.record == "all" and sum(g.episodes for g in self.groups) > 20:
-            print(f"--record all: up to {self.total_steps * RRD_BYTES_PER_STEP / 1e6:,.0f} MB "
-                  f"of .rrd files in {self.out / 'recordings'}", file=sys.stderr)
+        """Say how large `--record all` may get, and warn where the disk has less free."""
+        if self.record != "all":
+            return
+        size = self.total_steps * RRD_BYTES_PER_STEP
+        free = free_space(self.out)
+        if sum(g.episodes for g in self.groups) > 20 or (free is not None and size > free):
+            short = (f"; only {describe_free(self.out)}: the recordings may not fit"
+                     if free is not None and size > free else "")
+            print(f"--record all: up to {size / 1e6:,.0f} MB of .rrd files in "
+                  f"{self.out / 'recordings'}{short}", file=sys.stderr)
 
     def _run_group(self, g: Group, bar) -> None:
         want = RECORD[self.record] or ((0,) if self.plots else ())
@@ -134,7 +143,13 @@ class MainJob:
                       logs, core.task.reference, core.task.name, core.params)
 
     def run(self) -> int:
-        """Every group, then plots and the table; 0, or 130 when interrupted (Ctrl-C)."""
+        """Every group, then plots and the table; 0, or 128 + the signal when interrupted
+        (Ctrl-C: 130, SIGTERM: 143), 1 when a write failed (what finished stays written); the
+        output folder is held by this process (`agents.runs.owned`) until it returns."""
+        with runs.owned(self.out, "evaluation output"):
+            return self._run()
+
+    def _run(self) -> int:
         self.warn_size()
         bar = None
         if self.progress:
@@ -142,7 +157,7 @@ class MainJob:
 
             bar = tqdm(total=self.total_steps, unit=" episode-steps", unit_scale=True,
                        dynamic_ncols=True, disable=None)  # (None: off when not a terminal)
-        status, done, t0 = "done", 0, time.time()
+        status, done, t0, code = "done", 0, time.time(), 0
         try:
             for g in self.groups:
                 if bar is not None:
@@ -150,20 +165,26 @@ class MainJob:
                 self._run_group(g, bar)
                 done += 1
                 self._write("running", t0)
-        except KeyboardInterrupt:
-            status = "interrupted"
+        except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP (agents.interrupts)
+            status, code = "interrupted", interrupts.exit_code(exc)
+        except OSError as exc:  # a full disk: the groups before stay written
+            status, code = "failed", 1
+            print(f"error: {exc}", file=sys.stderr)
         if bar is not None:
             bar.close()
-        summary = self._write(status, t0)
-        if self.plots:
+        try:
+            summary = self._write(status, t0)
+        except OSError as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 1
+        if self.plots and status != "failed":
             self._plot()
         print(markdown_table(summary))
         for s in self.skipped:
             print(f"skipped: {s}")
         print(f"{len(self.rows)} episodes in {self.meta['wall_clock_s']} s; results in "
               f"{self.out}/ (results.json, results.csv, summary.md, plots/, recordings/)")
-        if status == "interrupted":
-            print(f"interrupted: {done} of {len(self.groups)} groups finished; their results "
+        if status != "done":
+            print(f"{status}: {done} of {len(self.groups)} groups finished; their results "
                   f"are in {self.out}/", file=sys.stderr)
-            return 130
-        return 0
+        return code

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents.files import write_atomic
+from quad_env.files import write_atomic
 from quad_env.envs.profiles import PROFILES
 
 CSV_COLUMNS = ("agent", "env_id", "profile", "vehicle", "seed", "success", "pos_rmse",

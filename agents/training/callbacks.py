@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import time
 from pathlib import Path
 
@@ -38,7 +37,6 @@ class SuccessEval(BaseCallback):
         self.best = (-np.inf, -np.inf)
         self.last_eval = 0
         self.last_success = float("nan")
-        self.csv = self.run_dir / runs.EVALUATIONS
 
     def _on_training_start(self):
         self.t0 = time.time()
@@ -75,12 +73,7 @@ class SuccessEval(BaseCallback):
         for k, v in row.items():
             if k not in ("timesteps", "wall_s"):
                 self.logger.record(f"eval/{k}", v)
-        new = not self.csv.exists()
-        with open(self.csv, "a", newline="") as f:
-            w = csv.DictWriter(f, fieldnames=list(row))
-            if new:
-                w.writeheader()
-            w.writerow(row)
+        runs.append_evaluation(self.run_dir, row)
         if score > self.best:
             self.best = score
             runs.save_run_state(self.model, self.run_dir / runs.BEST)

@@ -184,8 +184,8 @@ def _check_hyperparameter(algo: str, key: str, value, where: str):
             raise ConfigError(f"{where}: key 'train_freq' must be an int >= 1 or [n, 'step' | "
                               f"'episode'], got {value!r}")
         return value
-    if key == "learning_rate" and isinstance(value, str):  # rl-zoo's linear schedule
-        rate = linear_schedule_start(value)
+    if key == "learning_rate" and isinstance(value, str) and value.startswith("lin_"):
+        rate = linear_schedule_start(value)  # rl-zoo's linear schedule
         if rate is None or not rate > 0:
             raise ConfigError(f"{where}: key 'learning_rate' must be a number > 0 or "
                               f"'lin_<start>' (decaying linearly to 0), got {value!r}")

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from agents import runs
+from agents import interrupts, runs
 
 from . import config as cfg
 from .build import build_policy, hyperparameters, make_env
@@ -50,18 +50,23 @@ def _resumed_run(resume, n_timesteps: int | None, save_replay_buffer: bool) -> R
                save_replay_buffer or meta.get("save_replay_buffer", False))
 
 
-def _new_run(algo, env_id, seed, n_timesteps, conf, overrides, run_dir, threads,
-             save_replay_buffer) -> Run:
+def _new_block(algo, env_id, seed, n_timesteps, conf, overrides, run_dir) -> tuple:
+    """The checked config block and run folder of a new run (nothing written yet)."""
     if algo is None or env_id is None:
         raise ValueError("algo and env_id are required unless resuming")
     block = cfg.load(algo, env_id, conf, overrides)
     if n_timesteps is not None:
         block["n_timesteps"] = int(n_timesteps)
     run_dir = Path(run_dir) if run_dir is not None else runs.default_run_dir(algo, env_id, seed)
+    return block, run_dir
+
+
+def _new_run(algo, env_id, seed, block, conf, overrides, run_dir, threads,
+             save_replay_buffer) -> Run:
+    """A new run's records, config.yaml written (the caller holds the folder)."""
     if (run_dir / runs.MODEL).exists():
         raise FileExistsError(f"{run_dir} already holds a run; use --resume {run_dir} or "
                               f"another --run-dir")
-    run_dir.mkdir(parents=True, exist_ok=True)
     conf_name = Path(conf).name if conf is not None else None
     conf_data = {"algo": algo, "env_id": env_id, "seed": seed,
                  "conf_file": conf_name or f"configs/{algo}.yaml",
@@ -133,8 +138,15 @@ def _finish(run: Run, model, env, evaluator, status: str, reason: str | None, t0
             steps0: int) -> None:
     """Save the model, record the outcome in meta.json, close the env; say how to resume."""
     meta = run.meta
+    save_error = None
     if model is not None:
-        runs.save_run_state(model, run.run_dir, run.save_replay_buffer)
+        try:
+            runs.save_run_state(model, run.run_dir, run.save_replay_buffer)
+        except OSError as exc:  # a full disk: the last checkpoint stands
+            save_error = exc
+            status = "failed" if status == "done" else status
+            reason = "; ".join(filter(None, (reason, f"the final save failed: {exc}")))
+            print(f"error: {exc}; {run.run_dir} keeps its last checkpoint", file=sys.stderr)
         meta["timesteps"] = int(model.num_timesteps)
         wall = time.time() - t0
         meta["wall_clock_s"] = round(meta["wall_clock_s"] + wall, 1)
@@ -144,14 +156,20 @@ def _finish(run: Run, model, env, evaluator, status: str, reason: str | None, t0
         meta["reason"] = reason
     if evaluator is not None and np.isfinite(evaluator.best[0]):
         meta["best_eval"] = {"success": evaluator.best[0], "return": evaluator.best[1]}
-    runs.write_meta(run.run_dir, meta)
+    try:
+        runs.write_meta(run.run_dir, meta)
+    except OSError as exc:
+        save_error = save_error or exc
+        print(f"error: {exc}", file=sys.stderr)
     if env is not None:
         env.close()
     if status == "interrupted":
         steps = model.num_timesteps if model is not None else 0
-        print(f"\ninterrupted at {steps} steps; saved to {run.run_dir}\n"
+        print(f"\ninterrupted ({reason}) at {steps} steps; saved to {run.run_dir}\n"
               f"resume with: python train.py --resume {run.run_dir} --n-timesteps "
               f"{run.block['n_timesteps']}", file=sys.stderr)
+    elif save_error is not None:  # (an interrupted run exits as interrupted, saved or not)
+        raise save_error
 
 
 def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
@@ -172,10 +190,22 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
     if n_timesteps is not None and n_timesteps < 1:
         raise cfg.ConfigError(f"--n-timesteps must be >= 1, got {n_timesteps}")
     if resume is not None:
-        run = _resumed_run(resume, n_timesteps, save_replay_buffer)
+        folder = Path(resume)
+        if not folder.is_dir():
+            raise FileNotFoundError(f"--resume {str(folder)!r}: no such run folder")
     else:
-        run = _new_run(algo, env_id, seed, n_timesteps, conf, overrides, run_dir, threads,
-                       save_replay_buffer)
+        block, folder = _new_block(algo, env_id, seed, n_timesteps, conf, overrides, run_dir)
+    with runs.owned(folder):  # one process writes a run folder at a time
+        if resume is not None:
+            run = _resumed_run(resume, n_timesteps, save_replay_buffer)
+        else:
+            run = _new_run(algo, env_id, seed, block, conf, overrides, folder, threads,
+                           save_replay_buffer)
+        return _train(run, command, progress, on_eval)
+
+
+def _train(run: Run, command: str, progress: bool, on_eval) -> Path:
+    """The training of a run whose folder this process holds."""
     run.meta["commands"].append(command)
     run.meta["status"] = "running"
     run.meta.pop("reason", None)
@@ -206,8 +236,8 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
         if evaluator is not None:
             evaluator.evaluate()  # the final policy competes for best/ too
         status = "done"
-    except KeyboardInterrupt:
-        status, reason = "interrupted", "KeyboardInterrupt (Ctrl-C)"
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM / SIGHUP (agents.interrupts)
+        status, reason = "interrupted", interrupts.describe(exc)
         raise
     except SystemExit:  # Ray Tune ends a trial by raising it from its report
         done = model is not None and model.num_timesteps >= total

@@ -33,6 +33,7 @@ import numpy as np
 
 from .. import energy
 from ..dynamics.layout import OMEGA, POS, QUAT, ROTOR, VEL
+from ..files import write_atomic
 from ..rotations import quat_to_euler_zyx
 from .layout import REWARD_KEYS
 
@@ -161,7 +162,12 @@ def log_state(rec, params, state: np.ndarray, pos_err: float, trail: np.ndarray)
 
 def write_rrd(log: dict, path: str | Path, *, params, reference, task_name: str = "",
               recording_id: str | None = None) -> Path:
-    """Write one episode (dict of per-step arrays, row 0 = the start) to `path`."""
+    """Write one episode (dict of per-step arrays, row 0 = the start) to `path`.
+
+    The recording is built in memory and written by `quad_env.files.write_atomic` (rerun's own
+    file sink, on a full disk, logged the error and then blocked the process in its flush): a
+    write that fails raises `quad_env.files.WriteError` naming the path and the free space,
+    and leaves no partial file."""
     import rerun as rr
 
     missing = [k for k in EPISODE_KEYS if k not in log]
@@ -170,7 +176,8 @@ def write_rrd(log: dict, path: str | Path, *, params, reference, task_name: str 
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     rec = rr.RecordingStream("quad_env", recording_id=recording_id or str(uuid.uuid4()))
-    rec.save(path, default_blueprint=blueprint())
+    memory = rec.memory_recording()
+    rec.send_blueprint(blueprint(), make_active=False, make_default=True)
     n = len(log["t"])
     steps = np.arange(n)
     t = np.asarray(log["t"], dtype=float)
@@ -228,7 +235,9 @@ def write_rrd(log: dict, path: str | Path, *, params, reference, task_name: str 
                      columns=rr.TextLog.columns(text=[f"{task_name}: {names[p]}"
                                                       for p in phase[change]]))
     rec.flush()
+    data = memory.drain_as_bytes()
     rec.disconnect()
+    write_atomic(path, data)
     return path
 
 

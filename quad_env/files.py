@@ -1,0 +1,45 @@
+"""Writing files so that a reader, a kill at any instant or a full disk never leaves half of one:
+through a temporary file beside it, renamed over it; a failed write raises `WriteError`, which
+names the path and the free space, and leaves the old file as it was."""
+
+from __future__ import annotations
+
+import os
+import shutil
+from pathlib import Path
+
+
+class WriteError(OSError):
+    """A file that could not be written (full disk, I/O error, no permission)."""
+
+
+def free_space(path: str | Path) -> int | None:
+    """Bytes free on the file system of `path` (or of its nearest existing parent)."""
+    p = Path(path).resolve()
+    while not p.exists() and p != p.parent:
+        p = p.parent
+    try:
+        return shutil.disk_usage(p).free
+    except OSError:
+        return None
+
+
+def describe_free(path: str | Path) -> str:
+    free = free_space(path)
+    return "free space unknown" if free is None else f"{free / 1e6:,.1f} MB free there"
+
+
+def write_atomic(path: str | Path, data: str | bytes) -> None:
+    """Write `data` to `path` through `path.tmp`, renamed over it (WriteError on failure)."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    try:
+        with open(tmp, "wb") as f:
+            f.write(data.encode() if isinstance(data, str) else data)
+            f.flush()
+            os.fsync(f.fileno())
+        tmp.replace(path)
+    except OSError as exc:
+        tmp.unlink(missing_ok=True)
+        raise WriteError(exc.errno, f"could not write {path}: {exc.strerror or exc} "
+                                    f"({describe_free(path)})") from exc
