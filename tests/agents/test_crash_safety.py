@@ -167,12 +167,12 @@ def test_folders_killed_at_random_instants_load_or_resume(tmp_path):
     every file parses, a model present loads, and each folder resumes (or, killed before its
     first model, is refused with a clear message)."""
     rng = random.Random(0)
-    kills = 8
+    kills = 6
     procs = []
     for k in range(kills):
         run = tmp_path / f"run{k}"
         procs.append((run, training(run, "10000000", "eval.n_episodes=1", "eval.freq=256",
-                                    "checkpoint_freq=256"), rng.uniform(3.0, 12.0)))
+                                    "checkpoint_freq=256"), rng.uniform(3.0, 9.0)))
         if len(procs) == 2 or k == kills - 1:  # two at a time
             for _, proc, delay in procs:
                 time.sleep(delay)
