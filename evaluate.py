@@ -82,9 +82,6 @@ def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     a = parse(argv)
     interrupts.handle_signals()
-    import torch
-
-    torch.set_num_threads(a.threads)  # small MLPs: threads beyond one wait on each other
     out = Path(a.out or Path("eval_out") / time.strftime("%Y%m%d-%H%M%S"))
     try:
         check_out(out)
@@ -96,6 +93,8 @@ def main(argv=None) -> int:
     except (AgentLoadError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    if "torch" in sys.modules:  # (a learned agent: the analytic ones need no torch)
+        sys.modules["torch"].set_num_threads(a.threads)  # small MLPs: one thread is fastest
     job = MainJob(groups, out, episodes=a.episodes, seed=a.seed, vehicle=a.vehicle,
                   record=a.record, plots=not a.no_plots, progress=not a.no_progress,
                   argv=argv, skipped=skipped)
