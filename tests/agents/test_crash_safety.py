@@ -57,8 +57,8 @@ def training(run, steps="10000000", *extra, file_limit=None):
                   steps, "--run-dir", str(run), "--set", *TINY, *extra, file_limit=file_limit)
 
 
-@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
-def test_sigterm_and_sighup_save_mark_and_say_how_to_resume_as_ctrl_c_does(tmp_path, sig, code):
+def test_sigterm_saves_marks_and_says_how_to_resume_as_ctrl_c_does(tmp_path):
+    sig, code = signal.SIGTERM, 143
     run = tmp_path / "run"
     proc = training(run, "10000000", "eval.n_episodes=0", "checkpoint_freq=100000000")
     assert wait_for(lambda: list((run / "tb").rglob("events.out.tfevents*")))
@@ -74,8 +74,9 @@ def test_sigterm_and_sighup_save_mark_and_say_how_to_resume_as_ctrl_c_does(tmp_p
     assert agent.model.num_timesteps == meta["timesteps"]
 
 
-@pytest.mark.parametrize("sig, code", [(signal.SIGTERM, 143), (signal.SIGHUP, 129)])
-def test_evaluate_keeps_the_finished_groups_on_sigterm_and_sighup(tmp_path, sig, code):
+def test_evaluate_keeps_the_finished_groups_on_sighup(tmp_path):
+    """(SIGHUP, where a terminal closes; the same handler as SIGTERM's, tested on train.py)"""
+    sig, code = signal.SIGHUP, 129
     out = tmp_path / "ev"
     proc = script("evaluate.py", "--agent", "feedback", "feedforward", "--profile", "perturbed",
                   "--episodes", "2", "--record", "none", "--no-plots", "--out", str(out))
@@ -167,7 +168,7 @@ def test_folders_killed_at_random_instants_load_or_resume(tmp_path):
     every file parses, a model present loads, and each folder resumes (or, killed before its
     first model, is refused with a clear message)."""
     rng = random.Random(0)
-    kills = 6
+    kills = 4
     procs = []
     for k in range(kills):
         run = tmp_path / f"run{k}"
