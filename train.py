@@ -14,9 +14,10 @@ from __future__ import annotations
 
 import argparse
 import sys
+from pathlib import Path
 
 from agents import interrupts
-from agents.runs import RunFolderError
+from agents.runs import RunFolderError, check_free
 from agents.training import config as cfg
 
 
@@ -56,6 +57,9 @@ def main(argv=None) -> int:
     a = parse(argv)
     interrupts.handle_signals()
     try:
+        for folder in (a.resume, a.run_dir):  # a folder in use: refused before torch loads
+            if folder is not None:
+                check_free(Path(folder))
         from agents.training.trainer import train  # (torch and SB3: after the flags)
 
         run = train(a.algo, a.env, seed=a.seed, n_timesteps=a.n_timesteps, conf=a.conf,

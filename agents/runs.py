@@ -76,6 +76,14 @@ def owned(folder: Path, what: str = "run folder"):
         f.close()  # (releases the lock)
 
 
+def check_free(folder: Path, what: str = "run folder") -> None:
+    """FolderBusy now if another process holds `folder` (a quick check before the slow work
+    of getting ready; `owned` is what holds it)."""
+    if (Path(folder) / LOCK).is_file():
+        with owned(folder, what):
+            pass
+
+
 def default_run_dir(algo: str, env_id: str, seed: int) -> Path:
     stamp = time.strftime("%Y%m%d-%H%M%S")
     return Path("runs") / f"{algo}_{env_id.split('/')[-1]}_s{seed}_{stamp}"

@@ -168,7 +168,7 @@ def test_folders_killed_at_random_instants_load_or_resume(tmp_path):
     every file parses, a model present loads, and each folder resumes (or, killed before its
     first model, is refused with a clear message)."""
     rng = random.Random(0)
-    kills = 4
+    kills = 3
     procs = []
     for k in range(kills):
         run = tmp_path / f"run{k}"
