@@ -205,3 +205,20 @@ def check_killed_folder(run, resume):
         else:
             assert r.returncode == 2 and "not a run folder" in r.stderr, r.stderr
         assert "Traceback" not in r.stderr
+
+
+def test_record_all_warns_before_it_starts_when_the_disk_has_less_than_its_estimate(
+        tmp_path, monkeypatch, capsys):
+    from agents.evaluation import main_job
+
+    groups, _ = main_job.make_groups(["feedforward"], ["quad_env/Hover-v0"], ["perturbed"], 2,
+                                     "ae352")
+    job = main_job.MainJob(groups, tmp_path, episodes=2, seed=0, vehicle="ae352", record="all",
+                           plots=False, progress=False, argv=[])
+    monkeypatch.setattr(main_job, "free_space", lambda path: 10**12)
+    job.warn_size()
+    assert capsys.readouterr().err == ""  # two episodes, room enough: nothing to say
+    monkeypatch.setattr(main_job, "free_space", lambda path: 1_000_000)
+    job.warn_size()
+    err = capsys.readouterr().err
+    assert "--record all: up to 7 MB" in err and "may not fit" in err
