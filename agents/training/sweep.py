@@ -40,7 +40,7 @@ from pathlib import Path
 import numpy as np
 import yaml
 
-from agents import runs
+from agents import interrupts, runs
 
 from . import config as cfg
 
@@ -205,6 +205,7 @@ def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
         ray.init(address=address, log_to_driver=False)
     else:
         ray.init(num_cpus=available_cpus(), include_dashboard=False, log_to_driver=False)
+    interrupts.forward_to_sigint()  # again: ray.init installs its own SIGTERM handler (exit 1)
     block = cfg.load(algo, env_id)
     total = n_timesteps or block["n_timesteps"]
     trainable = tune.with_resources(
@@ -243,7 +244,10 @@ def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
                     # Tune's copying of trial folders raced with)
                     sync_config=tune.SyncConfig(sync_artifacts=False)))
         results = tuner.fit()
-        statuses = {t.trial_id: t.status for t in tune.ExperimentAnalysis(str(path)).trials}
+        # Tune's status and config of every trial (a resumed sweep's ResultGrid drops the
+        # config of a trial that errored before the interruption)
+        statuses = {t.trial_id: (t.status, t.config)
+                    for t in tune.ExperimentAnalysis(str(path)).trials}
     finally:
         ray.shutdown()
     if n_timesteps:
@@ -253,23 +257,24 @@ def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
     return summary
 
 
-def _final(result, runs_root: Path, statuses: dict[str, str]) -> dict | None:
+def _final(result, runs_root: Path, statuses: dict[str, tuple]) -> dict | None:
     """A trial's last reported metrics, its config, and its status: done, stopped (by ASHA),
     error (with the error's last line), or unfinished (interrupted); None if never started."""
-    if result.config is None:
-        return None
     m = result.metrics or {}
     trial_id = m.get("trial_id") or "_".join(Path(result.path).name.split("_")[2:4])
+    tune_status, config = statuses.get(trial_id, ("", None))
+    config = result.config or config
+    if config is None:
+        return None
     run = runs_root / trial_id
     meta = run / runs.META
     status = json.loads(meta.read_text()).get("status", "?") if meta.is_file() else "?"
-    tune_status = statuses.get(trial_id, "")
     if result.error or tune_status == "ERROR":
         status = "error"
     elif tune_status != "TERMINATED":
         status = "unfinished"
-    row = {"seed": result.config["seed"],
-           "params": json.dumps(result.config["params"], sort_keys=True), "status": status,
+    row = {"seed": config["seed"], "params": json.dumps(config["params"], sort_keys=True),
+           "status": status,
            "error": "" if result.error is None else str(result.error).strip().splitlines()[-1]}
     for k, v in m.items():
         if k in TRIAL_METRICS or k.startswith("success_"):
@@ -279,9 +284,10 @@ def _final(result, runs_root: Path, statuses: dict[str, str]) -> dict | None:
 
 
 def summarize_trials(results, algo: str, env_id: str, block: dict, out: Path,
-              statuses: dict[str, str]) -> dict:
+              statuses: dict[str, tuple]) -> dict:
     """Tables per trial and per configuration, the best configuration, the figure;
-    `statuses`: Tune's status of each trial id (TERMINATED, ERROR, or not finished)."""
+    `statuses`: Tune's (status, config) of each trial id (status TERMINATED, ERROR, or not
+    finished)."""
     trials = [t for t in (_final(r, out / "runs", statuses) for r in results) if t is not None]
     groups: dict[str, list[dict]] = {}
     for t in trials:
@@ -312,7 +318,7 @@ def summarize_trials(results, algo: str, env_id: str, block: dict, out: Path,
                                        + yaml.safe_dump(best, sort_keys=False))
     plot_trials(results, out / "trials.png", f"{algo} {env_id}")
     return {"trials": trials, "configurations": rows, "best": best,
-            "unfinished": sum(s not in ("TERMINATED", "ERROR") for s in statuses.values())}
+            "unfinished": sum(s not in ("TERMINATED", "ERROR") for s, _ in statuses.values())}
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:

@@ -12,6 +12,7 @@ from pathlib import Path
 import numpy as np
 
 from agents import interrupts, runs
+from quad_env.files import WriteError
 
 from . import config as cfg
 from .build import build_policy, hyperparameters, make_env
@@ -138,7 +139,7 @@ def _finish(run: Run, model, env, evaluator, status: str, reason: str | None, t0
             steps0: int) -> None:
     """Save the model, record the outcome in meta.json, close the env; say how to resume."""
     meta = run.meta
-    save_error = None
+    save_error, problems = None, []
     if model is not None:
         try:
             runs.save_run_state(model, run.run_dir, run.save_replay_buffer)
@@ -146,7 +147,7 @@ def _finish(run: Run, model, env, evaluator, status: str, reason: str | None, t0
             save_error = exc
             status = "failed" if status == "done" else status
             reason = "; ".join(filter(None, (reason, f"the final save failed: {exc}")))
-            print(f"error: {exc}; {run.run_dir} keeps its last checkpoint", file=sys.stderr)
+            problems.append(f"{exc.strerror or exc}; {run.run_dir} keeps its last checkpoint")
         meta["timesteps"] = int(model.num_timesteps)
         wall = time.time() - t0
         meta["wall_clock_s"] = round(meta["wall_clock_s"] + wall, 1)
@@ -160,16 +161,18 @@ def _finish(run: Run, model, env, evaluator, status: str, reason: str | None, t0
         runs.write_meta(run.run_dir, meta)
     except OSError as exc:
         save_error = save_error or exc
-        print(f"error: {exc}", file=sys.stderr)
+        problems.append(f"{exc.strerror or exc}: it still says \"status\": \"running\"")
     if env is not None:
         env.close()
     if status == "interrupted":
+        for problem in problems:
+            print(f"error: {problem}", file=sys.stderr)
         steps = model.num_timesteps if model is not None else 0
         print(f"\ninterrupted ({reason}) at {steps} steps; saved to {run.run_dir}\n"
               f"resume with: python train.py --resume {run.run_dir} --n-timesteps "
               f"{run.block['n_timesteps']}", file=sys.stderr)
     elif save_error is not None:  # (an interrupted run exits as interrupted, saved or not)
-        raise save_error
+        raise WriteError(save_error.errno, "; ".join(problems)) from save_error
 
 
 def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,

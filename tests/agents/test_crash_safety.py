@@ -1,13 +1,13 @@
 """Long work that survives its environment: real signals to real subprocesses (SIGTERM and
 SIGHUP as Ctrl-C), one process per folder (an advisory lock, dropped with its process), full
-disks that fail loudly and never hang (a file-size limit in the child stands in for a full
-disk: no root needed), and folders that load or resume after a kill at any instant."""
+disks that fail loudly and never hang (a 3 MB tmpfs, or where this user cannot mount one, a
+file-size limit in the child), and folders that load or resume after a kill at any instant."""
 
 import csv
 import json
 import os
-import random
 import resource
+import shutil
 import signal
 import subprocess
 import sys
@@ -132,59 +132,100 @@ def test_two_evaluations_into_one_folder_refuse_the_second(tmp_path):
     assert not (out / "results.json").exists()
 
 
-def test_a_full_disk_during_recording_fails_within_seconds_naming_the_file(tmp_path):
+class FullDisk:
+    """A disk with little room: a real 3 MB tmpfs where this process may mount one (root),
+    else a file-size limit in the child, under which writes fail with EFBIG as on a full disk."""
+
+    SIZE = 3 * 2**20
+
+    def __init__(self, path: Path):
+        self.path, self.file_limit = path, None
+        self.real = shutil.which("mount") is not None and subprocess.run(
+            ["mount", "-t", "tmpfs", "-o", f"size={self.SIZE}", "tmpfs", str(path)],
+            capture_output=True).returncode == 0
+
+    def leave(self, room: int) -> None:
+        """About `room` bytes left to write."""
+        if self.real:
+            (self.path / "filler").write_bytes(b"\0" * (self.SIZE - room))
+        else:
+            self.file_limit = room
+
+
+@pytest.fixture
+def full_disk(tmp_path):
+    (tmp_path / "disk").mkdir()
+    disk = FullDisk(tmp_path / "disk")
+    yield disk
+    if disk.real:
+        subprocess.run(["umount", "-l", str(disk.path)], capture_output=True)
+
+
+def test_a_full_disk_during_recording_fails_within_seconds_naming_the_file(full_disk):
     """The recording of a 120 s episode does not fit: the error names it and the free space,
     no half-written .rrd is left, the results written are valid, and nothing hangs (rerun's own
-    file sink blocked for over 600 s here)."""
-    out = tmp_path / "ev"
+    file sink blocked for over 600 s on a full 3 MB tmpfs)."""
+    full_disk.leave(1_000_000)
+    out = full_disk.path / "ev"
     t0 = time.time()
     proc = script("evaluate.py", "--agent", "feedback", "--env", "quad_env/Hover-v0",
                   "--profile", "nominal", "--record", "all", "--no-plots", "--out", str(out),
-                  file_limit=1_000_000)
+                  file_limit=full_disk.file_limit)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 1, err
     assert time.time() - t0 < 60
     assert "could not write" in err and "feedback_nominal_seed0.rrd" in err and "free" in err
+    assert "Traceback" not in err
+    if full_disk.real:
+        assert "No space left on device" in err and "may not fit" in err  # warned at the start
     assert not list(out.rglob("*.rrd")) and not list(out.rglob("*.tmp"))
     data = json.loads((out / "results.json").read_text())
     assert data["meta"]["status"] == "failed"
 
 
-def test_a_full_disk_during_a_checkpoint_keeps_the_last_one_and_exits_1(tmp_path):
-    run = tmp_path / "run"
-    proc = training(run, "2048", "eval.n_episodes=0", "checkpoint_freq=256",
-                    file_limit=20_000)  # config and meta fit, a model does not
+def test_a_full_disk_during_a_checkpoint_keeps_the_last_one_and_exits_1(full_disk):
+    full_disk.leave(240_000)  # the config, meta and one model fit, not two models' worth
+    run = full_disk.path / "run"
+    proc = training(run, "100000", "eval.n_episodes=0", "checkpoint_freq=256",
+                    file_limit=full_disk.file_limit and 20_000)  # (per file: no model fits)
     _, err = proc.communicate(timeout=300)
     assert proc.returncode == 1, err
     assert "could not write" in err and "model.zip" in err and "free" in err
-    assert "Traceback" not in err
-    meta = json.loads((run / "meta.json").read_text())
-    assert meta["status"] == "failed" and "model.zip" in meta["reason"]
+    assert "Traceback" not in err and len(err.strip().splitlines()) == 1  # said once
+    if full_disk.real:
+        assert "keeps its last checkpoint" in err and 'still says "status": "running"' in err
+        LearnedAgent.load(run, "quad_env/Hover-v0", prefer_best=False)  # the last one, whole
+    else:
+        meta = json.loads((run / "meta.json").read_text())
+        assert meta["status"] == "failed" and "model.zip" in meta["reason"]
     assert not list(run.glob("tmp_*"))
 
 
-def test_folders_killed_at_random_instants_load_or_resume(tmp_path):
-    """SIGKILL at random instants of tiny runs that checkpoint and evaluate at every update:
-    every file parses, a model present loads, and each folder resumes (or, killed before its
-    first model, is refused with a clear message)."""
-    rng = random.Random(0)
-    kills = 3
-    procs = []
-    for k in range(kills):
-        run = tmp_path / f"run{k}"
-        procs.append((run, training(run, "10000000", "eval.n_episodes=1", "eval.freq=256",
-                                    "checkpoint_freq=256"), rng.uniform(3.0, 9.0)))
-        if len(procs) == 2 or k == kills - 1:  # two at a time
-            for _, proc, delay in procs:
-                time.sleep(delay)
-                proc.kill()
-                proc.communicate(timeout=60)
-            for run, _, _ in procs:
-                check_killed_folder(run, resume=(run.name in ("run0", f"run{kills - 1}")))
-            procs = []
+def test_twenty_folders_killed_at_random_instants_each_load_or_resume(tmp_path):
+    """SIGKILL at random instants of tiny runs that checkpoint and evaluate at every update
+    (forked from one process that imported torch once): every file parses, a model present
+    loads, and each folder resumes or, killed before its first model, is refused clearly."""
+    kills = 20
+    r = subprocess.run([sys.executable, str(ROOT / "tests/agents/kill_harness.py"),
+                        str(tmp_path), str(kills), "0"], cwd=ROOT, env=ENV,
+                       capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr[-3000:]
+    results = [json.loads(line) for line in r.stdout.splitlines()]
+    assert len(results) == kills
+    with_model = 0
+    for res in results:
+        run = Path(res["run"])
+        check_killed_folder(run)
+        if (run / runs.MODEL).exists():
+            with_model += 1
+            assert res["resume_code"] == 0 and "already has" in res["resume_err"], res
+        else:
+            assert res["resume_code"] == 2 and "not a run folder" in res["resume_err"], res
+        assert "Traceback" not in res["resume_err"], res
+    assert with_model >= sum(not res["early"] for res in results)
 
 
-def check_killed_folder(run, resume):
+def check_killed_folder(run):
     if (run / runs.META).exists():
         json.loads((run / runs.META).read_text())
     if (run / runs.CONFIG).exists():
@@ -196,15 +237,6 @@ def check_killed_folder(run, resume):
         LearnedAgent.load(run, "quad_env/Hover-v0", prefer_best=False)
     if (run / runs.BEST / runs.MODEL).exists():
         LearnedAgent.load(run, "quad_env/Hover-v0")
-    if resume:
-        r = subprocess.run([sys.executable, str(ROOT / "train.py"), "--no-progress",
-                            "--resume", str(run), "--n-timesteps", "1"], cwd=ROOT, env=ENV,
-                           capture_output=True, text=True, timeout=300)
-        if (run / runs.MODEL).exists():
-            assert r.returncode == 0 and "already has" in r.stderr, r.stderr
-        else:
-            assert r.returncode == 2 and "not a run folder" in r.stderr, r.stderr
-        assert "Traceback" not in r.stderr
 
 
 def test_record_all_warns_before_it_starts_when_the_disk_has_less_than_its_estimate(

@@ -4,8 +4,10 @@ local Ray where one trial crashes and the sweep goes on and reports it."""
 import csv
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -83,16 +85,35 @@ def test_bad_flags_fail_before_ray_starts(tmp_path):
     assert not (tmp_path / "s").exists() and "Ray instance" not in r.stderr
 
 
-def test_a_two_trial_sweep_on_local_ray_reports_the_crashing_trial_and_goes_on(tmp_path):
+def test_a_two_trial_sweep_stopped_by_sigterm_resumes_and_reports_the_crashing_trial(tmp_path):
+    """On local Ray: SIGTERM (a scheduler's stop) ends the sweep as Ctrl-C does (Tune saves its
+    state, exit 130, the resume command); --resume finishes it from the trials' checkpoints; the
+    trial whose env refuses its value is reported and the sweep goes on."""
     # the second value passes the config's checks but the env refuses it when the trial runs
     space = dict(TINY, **{"env_kwargs.control_hz": {"grid": [50, 1.0e7]}})
     out = tmp_path / "sweep"
-    r = sweep("--algo", "ppo", "--env", "quad_env/Hover-v0", "--seeds", "0", "--space",
-              str(write(tmp_path, space)), "--n-timesteps", "512", "--out", str(out))
+    args = ["--algo", "ppo", "--env", "quad_env/Hover-v0", "--seeds", "0", "--space",
+            str(write(tmp_path, space)), "--out", str(out)]
+    env = {**os.environ, "OMP_NUM_THREADS": "1"}
+    proc = subprocess.Popen([sys.executable, str(ROOT / "sweep.py"), *args, "--n-timesteps",
+                             "10000000"], cwd=ROOT, env=env, stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
+    deadline = time.time() + 300
+    while not list(out.glob("runs/*/model.zip")) and time.time() < deadline:
+        time.sleep(0.2)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err[-3000:]
+    assert "continue it with: python sweep.py" in err and "--resume" in err
+    stopped = json.loads((next(out.glob("runs/*/model.zip")).parent / "meta.json").read_text())
+    assert stopped["status"] == "stopped" and 0 < stopped["timesteps"] < 10_000_000
+
+    r = sweep(*args, "--n-timesteps", "512", "--resume")
     assert r.returncode == 0, r.stderr[-3000:]
-    assert "trial failed" in r.stderr and "control_hz" in r.stderr
     trials = list(csv.DictReader(open(out / "trials.csv")))
     assert sorted(t["status"] for t in trials) == ["done", "error"]
+    assert "control_hz" in next(t for t in trials if t["status"] == "error")["error"]
     ok = next(t for t in trials if t["status"] == "done")
     assert float(ok["timesteps"]) == 512 and 0 <= float(ok["success"]) <= 1
     run = Path(ok["run_dir"])
@@ -100,6 +121,7 @@ def test_a_two_trial_sweep_on_local_ray_reports_the_crashing_trial_and_goes_on(t
         assert (run / name).is_file(), name
     meta = json.loads((run / "meta.json").read_text())
     assert meta["status"] == "done" and meta["torch_threads"] == 1
+    assert len(meta["commands"]) == 2  # started, then resumed from its checkpoint
     md = (out / "results.md").read_text()
     assert "env_kwargs.control_hz=50" in md and "1 (1)" in md
     best = yaml.safe_load((out / "best.yaml").read_text())
@@ -107,6 +129,5 @@ def test_a_two_trial_sweep_on_local_ray_reports_the_crashing_trial_and_goes_on(t
     assert block["env_kwargs"]["control_hz"] == 50 and block["n_timesteps"] == 512
     cfg.validate(block, "ppo", "quad_env/Hover-v0", "best.yaml")  # ready for configs/
     assert (out / "trials.png").stat().st_size > 5000
-    again = sweep("--algo", "ppo", "--env", "quad_env/Hover-v0", "--seeds", "0", "--space",
-                  str(tmp_path / "space.yaml"), "--n-timesteps", "512", "--out", str(out))
+    again = sweep(*args, "--n-timesteps", "512")
     assert again.returncode == 2 and "--resume" in again.stderr  # not over the old one
