@@ -20,13 +20,21 @@ import time
 from pathlib import Path
 
 import quad_env
-from agents import interrupts
-from agents.evaluation.main_job import MainJob, check_out, make_groups
-from agents.learned import AgentLoadError
-from agents.runs import FolderBusy
-from agents.loading import NAMES
-from quad_env import vehicles
-from quad_env.envs.profiles import PROFILES
+from quad_env.extras import require
+
+try:
+    require("train", "evaluate.py", ("yaml", "tqdm"))
+except ImportError as exc:
+    sys.exit(f"error: {exc}")
+
+from agents import interrupts  # noqa: E402
+from agents.baselines import AGENTS  # noqa: E402
+from agents.evaluation.main_job import MainJob, check_out, make_groups  # noqa: E402
+from agents.learned import AgentLoadError  # noqa: E402
+from agents.loading import NAMES  # noqa: E402
+from agents.runs import FolderBusy  # noqa: E402
+from quad_env import vehicles  # noqa: E402
+from quad_env.envs.profiles import PROFILES  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -75,6 +83,15 @@ def parse(argv):
         p.error(f"unknown vehicle {a.vehicle!r}; expected one of {vehicles.names()}")
     if a.out is not None and Path(a.out).exists() and not Path(a.out).is_dir():
         p.error(f"--out {a.out!r} is an existing file; expected a folder (new or existing)")
+    try:  # the extras the chosen features need
+        if any(agent not in AGENTS for agent in a.agent):
+            require("train", "a learned agent (--agent feedback feedforward need none)")
+        if not a.no_plots:
+            require("plots", "evaluate.py's plots (--no-plots skips them)")
+        if a.record != "none":
+            require("rerun", "evaluate.py's recordings (--record none skips them)")
+    except ImportError as exc:
+        p.error(str(exc))
     return a
 
 

@@ -16,9 +16,17 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents import interrupts
-from agents.training import config as cfg
-from agents.training.sweep import SweepError, load_space, main_print, parse_seeds
+from quad_env.extras import require
+
+try:
+    require("train", "sweep.py")
+    require("sweep", "sweep.py", ("ray", "matplotlib"))
+except ImportError as exc:
+    sys.exit(f"error: {exc}")
+
+from agents import interrupts  # noqa: E402
+from agents.training import config as cfg  # noqa: E402
+from agents.training.sweep import SweepError, load_space, main_print, parse_seeds  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:

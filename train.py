@@ -16,9 +16,16 @@ import argparse
 import sys
 from pathlib import Path
 
-from agents import interrupts
-from agents.runs import RunFolderError, check_free
-from agents.training import config as cfg
+from quad_env.extras import require
+
+try:
+    require("train", "train.py")
+except ImportError as exc:
+    sys.exit(f"error: {exc}")
+
+from agents import interrupts  # noqa: E402
+from agents.runs import RunFolderError, check_free  # noqa: E402
+from agents.training import config as cfg  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -2,14 +2,30 @@
 
 - One thread per BLAS and torch pool, as `.ci/run` sets it, so that tests running side by side
   (pytest-xdist) do not oversubscribe the cores with small MLPs.
+- A test marked `extra("train")` (any extra of `quad_env.extras.EXTRAS`) is skipped where that
+  extra is not installed: the core's tests run on a core install (`tests/other_pythons.sh`).
 - With pytest-xdist, the controller compiles the env step and the dynamics once before the
   workers start, so that the workers and the scripts the tests run load them from numba's
   cache instead of each compiling them on a fresh clone.
 """
 
+import importlib.util
 import os
 
+import pytest
+
 os.environ.setdefault("OMP_NUM_THREADS", "1")
+
+
+def pytest_collection_modifyitems(config, items):
+    from quad_env.extras import EXTRAS
+
+    for item in items:
+        for mark in item.iter_markers("extra"):
+            missing = [m for m in EXTRAS[mark.args[0]] if importlib.util.find_spec(m) is None]
+            if missing:
+                item.add_marker(pytest.mark.skip(
+                    reason=f"needs {', '.join(missing)}: the [{mark.args[0]}] extra"))
 
 
 def _compile_kernels() -> None:

@@ -17,12 +17,16 @@ space's samples: `--seeds 0-4 --num-samples 8` is 40 trials.
 
 Each trial writes the run folder that train.py writes (under its trial directory) and reports
 every evaluation to Tune: `success` (the mean of the evaluated profiles), `success_<profile>`,
-`episode_return`, `pos_rmse`, `timesteps`, `wall_s`, `trial_s`; ASHA stops weak trials on
-`score`, the success rate with ties broken by the return (as train.py picks `best/`). Results
+`episode_return`, `pos_rmse`, `timesteps`, `wall_s`, `trial_s` and `node` (the Ray node it ran
+on); ASHA stops weak trials on `score`, the success rate with ties broken by the return (as
+train.py picks `best/`). Results
 (`--out`): `results.csv` and `results.md` (one row per configuration: success over the seeds,
 RMSE, wall-clock, env steps), `trials.csv` (one row per trial, its error if it failed),
 `best.yaml` (the best configuration as a block for `configs/`) and `trials.png` (every trial's
 success against wall-clock).
+
+A trial that fails (its node lost, its process killed) is retried once, resuming its run from
+its last checkpoint; a second failure is reported in `trials.csv` and the summary.
 """
 
 from __future__ import annotations
@@ -161,11 +165,13 @@ def _trial(config: dict, *, algo: str, env_id: str, n_timesteps: int | None,
            runs_root: str) -> None:
     """One Tune trial: a training run in runs/<trial id> reporting every evaluation (see the
     module docstring); a trial restarted by --resume resumes its run from its checkpoint."""
+    import ray
     from ray import tune
 
     from .trainer import train
 
     t0 = time.time()
+    node = ray.get_runtime_context().get_node_id()
     params = dict(config["params"])
     run_dir = Path(runs_root) / tune.get_context().get_trial_id()
 
@@ -174,20 +180,21 @@ def _trial(config: dict, *, algo: str, env_id: str, n_timesteps: int | None,
         metrics = {"score": row["success"] + row["episode_return"] * SCORE_TIE,
                    "success": row["success"], "episode_return": row["episode_return"],
                    "pos_rmse": row["pos_rmse"], "timesteps": row["timesteps"],
-                   "wall_s": row["wall_s"], "trial_s": round(time.time() - t0, 1)}
+                   "wall_s": row["wall_s"], "trial_s": round(time.time() - t0, 1),
+                   "node": node}
         metrics |= {k: v for k, v in row.items() if k.startswith("success_")}
         tune.report(metrics)
 
     if (run_dir / runs.MODEL).is_file():
         train(resume=run_dir, n_timesteps=n_timesteps, threads=1, progress=False,
-              argv=["train.py", "--resume", str(run_dir)], on_eval=report)
+              argv=["train.py", "--resume", str(run_dir)], on_eval=report, ray_node=node)
         return
     sets = [f"{k}={json.dumps(v)}" for k, v in params.items()]
     train(algo, env_id, seed=int(config["seed"]), n_timesteps=n_timesteps,
           overrides=nest(params) or None, run_dir=run_dir, threads=1, progress=False,
           argv=["train.py", "--algo", algo, "--env", env_id, "--seed", str(config["seed"])]
           + (["--n-timesteps", str(n_timesteps)] if n_timesteps else [])
-          + (["--set", *sets] if sets else []), on_eval=report)
+          + (["--set", *sets] if sets else []), on_eval=report, ray_node=node)
 
 
 def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
@@ -239,14 +246,14 @@ def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
                                             num_samples=num_samples),
                 run_config=tune.RunConfig(
                     name=EXPERIMENT, storage_path=str(out), verbose=1,
-                    failure_config=tune.FailureConfig(fail_fast=False),
+                    failure_config=tune.FailureConfig(max_failures=1, fail_fast=False),
                     # the run folders are written to --out directly (atomic writes, which
                     # Tune's copying of trial folders raced with)
                     sync_config=tune.SyncConfig(sync_artifacts=False)))
         results = tuner.fit()
         # Tune's status and config of every trial (a resumed sweep's ResultGrid drops the
         # config of a trial that errored before the interruption)
-        statuses = {t.trial_id: (t.status, t.config)
+        statuses = {t.trial_id: (t.status, t.config, t.run_metadata.num_failures)
                     for t in tune.ExperimentAnalysis(str(path)).trials}
     finally:
         ray.shutdown()
@@ -262,7 +269,7 @@ def _final(result, runs_root: Path, statuses: dict[str, tuple]) -> dict | None:
     error (with the error's last line), or unfinished (interrupted); None if never started."""
     m = result.metrics or {}
     trial_id = m.get("trial_id") or "_".join(Path(result.path).name.split("_")[2:4])
-    tune_status, config = statuses.get(trial_id, ("", None))
+    tune_status, config, failures = statuses.get(trial_id, ("", None, 0))
     config = result.config or config
     if config is None:
         return None
@@ -279,6 +286,8 @@ def _final(result, runs_root: Path, statuses: dict[str, tuple]) -> dict | None:
     for k, v in m.items():
         if k in TRIAL_METRICS or k.startswith("success_"):
             row[k] = v
+    row["node"] = m.get("node", "")
+    row["retries"] = failures
     row["run_dir"] = str(run)
     return row
 
@@ -286,8 +295,8 @@ def _final(result, runs_root: Path, statuses: dict[str, tuple]) -> dict | None:
 def summarize_trials(results, algo: str, env_id: str, block: dict, out: Path,
               statuses: dict[str, tuple]) -> dict:
     """Tables per trial and per configuration, the best configuration, the figure;
-    `statuses`: Tune's (status, config) of each trial id (status TERMINATED, ERROR, or not
-    finished)."""
+    `statuses`: Tune's (status, config, failures) of each trial id (status TERMINATED, ERROR,
+    or not finished)."""
     trials = [t for t in (_final(r, out / "runs", statuses) for r in results) if t is not None]
     groups: dict[str, list[dict]] = {}
     for t in trials:
@@ -318,7 +327,7 @@ def summarize_trials(results, algo: str, env_id: str, block: dict, out: Path,
                                        + yaml.safe_dump(best, sort_keys=False))
     plot_trials(results, out / "trials.png", f"{algo} {env_id}")
     return {"trials": trials, "configurations": rows, "best": best,
-            "unfinished": sum(s not in ("TERMINATED", "ERROR") for s, _ in statuses.values())}
+            "unfinished": sum(s not in ("TERMINATED", "ERROR") for s, *_ in statuses.values())}
 
 
 def _write_csv(path: Path, rows: list[dict]) -> None:
@@ -401,6 +410,9 @@ def main_print(summary: dict, out: Path) -> None:
         if t["error"]:
             print(f"trial failed (seed {t['seed']}, {t['params']}): {t['error']}",
                   file=sys.stderr)
+        elif t["retries"]:
+            print(f"trial retried {t['retries']}x from its checkpoint, then {t['status']} "
+                  f"(seed {t['seed']}, {t['params']}): {t['run_dir']}", file=sys.stderr)
     if summary["best"] is not None:
         print("best configuration, a block for configs/:\n")
         print(yaml.safe_dump(summary["best"], sort_keys=False))

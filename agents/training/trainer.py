@@ -180,12 +180,13 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
           overrides: dict | None = None, run_dir: str | Path | None = None,
           resume: str | Path | None = None, threads: int = 1, progress: bool = True,
           save_replay_buffer: bool = False, argv: list[str] | None = None,
-          on_eval=None) -> Path:
+          on_eval=None, ray_node: str | None = None) -> Path:
     """Train (or resume) one run; returns the run folder. Ctrl-C saves and re-raises; any
     failure marks meta.json `failed` with the reason. `on_eval(row)` is called after each
     evaluation (success, episode_return, pos_rmse, timesteps, wall_s and the per-profile
     columns); a SystemExit raised from it (Ray Tune's scheduler stopping the trial) ends the
-    run as `stopped`."""
+    run as `stopped`. `ray_node`: the Ray node running it (a sweep trial), recorded in
+    meta.json's `ray_nodes`, one per command."""
     import torch
 
     torch.set_num_threads(int(threads))  # small MLPs: 1 thread is fastest
@@ -204,6 +205,8 @@ def train(algo: str | None = None, env_id: str | None = None, *, seed: int = 0,
         else:
             run = _new_run(algo, env_id, seed, block, conf, overrides, folder, threads,
                            save_replay_buffer)
+        if ray_node is not None:
+            run.meta.setdefault("ray_nodes", []).append(ray_node)
         return _train(run, command, progress, on_eval)
 
 

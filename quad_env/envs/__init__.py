@@ -11,6 +11,9 @@ def __getattr__(name: str):
     # The SB3 adapter imports stable-baselines3 and with it torch (seconds, and every later
     # garbage collection walks their objects); an env needs neither: imported when asked for.
     if name == "SB3VecEnv":
+        from ..extras import require
+
+        require("train", "quad_env.envs.SB3VecEnv", ("stable_baselines3",))
         from .sb3 import SB3VecEnv
 
         return SB3VecEnv

@@ -13,6 +13,7 @@ from gymnasium.error import ResetNeeded
 from . import kernels
 from .core import QuadCore
 from .layout import INFO_KEYS
+from ..extras import require
 
 ENV_DOC = """
     ## Description
@@ -177,6 +178,8 @@ def check_render_mode(render_mode, offered: list[str]) -> str | None:
     if render_mode is not None and render_mode not in offered:
         raise ValueError(f"render_mode {render_mode!r} is not supported; expected one of "
                          f"{offered} or None")
+    if render_mode == "human":  # the live viewer is rerun's
+        require("rerun", "render_mode='human'")
     return render_mode
 
 

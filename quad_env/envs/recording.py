@@ -34,6 +34,7 @@ import numpy as np
 from .. import energy
 from ..dynamics.layout import OMEGA, POS, QUAT, ROTOR, VEL
 from ..files import write_atomic
+from ..extras import require
 from ..rotations import quat_to_euler_zyx
 from .layout import REWARD_KEYS
 
@@ -249,6 +250,7 @@ class RerunRecorder(gym.Wrapper):
     """
 
     def __init__(self, env, folder: str | Path, every: int = 1, prefix: str = "episode"):
+        require("rerun", "RerunRecorder")
         super().__init__(env)
         if every < 1:
             raise ValueError(f"every must be >= 1, got {every!r}")

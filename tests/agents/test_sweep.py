@@ -131,3 +131,43 @@ def test_a_two_trial_sweep_stopped_by_sigterm_resumes_and_reports_the_crashing_t
     assert (out / "trials.png").stat().st_size > 5000
     again = sweep(*args, "--n-timesteps", "512")
     assert again.returncode == 2 and "--resume" in again.stderr  # not over the old one
+
+
+def test_a_sweep_across_two_ray_nodes_survives_losing_one(tmp_path):
+    """`sweep.py --address` on a two-node cluster on this machine (Ray's own `Cluster`, one CPU
+    per node): one trial on each node; the worker node is removed mid-sweep, its trial is
+    retried on the head from its checkpoint, and every result lands under --out."""
+    from ray.cluster_utils import Cluster
+
+    cluster = Cluster(initialize_head=True,
+                      head_node_args={"num_cpus": 1, "include_dashboard": False})
+    try:
+        worker = cluster.add_node(num_cpus=1)
+        cluster.wait_for_nodes()
+        out = tmp_path / "sweep"
+        space = dict(TINY, **{"eval.freq": 1024})
+        proc = subprocess.Popen(
+            [sys.executable, str(ROOT / "sweep.py"), "--algo", "ppo", "--env",
+             "quad_env/Hover-v0", "--seeds", "0-1", "--space", str(write(tmp_path, space)),
+             "--n-timesteps", "4096", "--address", cluster.address, "--out", str(out)],
+            cwd=ROOT, env={**os.environ, "OMP_NUM_THREADS": "1"}, stdout=subprocess.PIPE,
+            stderr=subprocess.PIPE, text=True)
+        deadline = time.time() + 300
+        while len(list(out.glob("runs/*/model.zip"))) < 2 and time.time() < deadline:
+            time.sleep(0.1)
+        cluster.remove_node(worker)  # its raylet and its trial's process: gone
+        _, err = proc.communicate(timeout=300)
+        assert proc.returncode == 0, err[-3000:]
+    finally:
+        cluster.shutdown()
+    trials = list(csv.DictReader(open(out / "trials.csv")))
+    assert [t["status"] for t in trials] == ["done", "done"]
+    assert all(float(t["timesteps"]) == 4096 for t in trials)
+    nodes = [json.loads((Path(t["run_dir"]) / "meta.json").read_text())["ray_nodes"]
+             for t in trials]
+    assert len({n[0] for n in nodes}) == 2  # one trial started on each node
+    retried = next(t for t, n in zip(trials, nodes, strict=True) if len(n) == 2)
+    assert retried["retries"] == "1" and "trial retried 1x from its checkpoint" in err
+    meta = json.loads((Path(retried["run_dir"]) / "meta.json").read_text())
+    assert "--resume" in meta["commands"][1] and meta["status"] == "done"
+    assert len(list((out / "sweep").glob("*/result.json"))) == 2  # Tune's own, under --out

@@ -56,6 +56,34 @@ def test_sb3_make_vec_env_by_id_trains_ppo(vec_env_cls, tmp_path):
     assert out.returncode == 0 and "trained" in out.stdout, out.stderr[-2000:]
 
 
+ANY_PROCESS = """
+import gymnasium as gym
+from stable_baselines3.common.env_util import make_vec_env
+from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
+try:  # a plain id where quad_env was never imported: Gymnasium's own error
+    make_vec_env("quad_env/Hover-v0", n_envs=1, vec_env_cls=DummyVecEnv)
+except gym.error.NamespaceNotFound as exc:
+    print("plain id:", exc)
+env = make_vec_env("quad_env:quad_env/Hover-v0", n_envs=2, vec_env_cls=SubprocVecEnv,
+                   env_kwargs={"max_episode_steps": 5})
+obs = env.reset()
+for _ in range(5):  # the fifth step truncates
+    obs, reward, done, info = env.step(env.action_space.sample()[None].repeat(2, 0))
+print("prefixed id:", obs.shape, done.tolist())
+env.close()
+"""
+
+
+def test_the_module_prefix_makes_an_id_work_in_any_process():
+    """From `python -c` (no `__main__` module for the forkserver to preload, no import of
+    quad_env): `quad_env:quad_env/Hover-v0` imports the package wherever it is made."""
+    out = subprocess.run([sys.executable, "-c", ANY_PROCESS], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0, out.stderr[-2000:]
+    assert "plain id: Namespace quad_env not found" in out.stdout
+    assert "prefixed id: (2, 30) [True, True]" in out.stdout
+
+
 def test_sb3_contrib_recurrent_ppo_on_both_adapters():
     from sb3_contrib import RecurrentPPO
 

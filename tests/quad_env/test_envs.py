@@ -12,7 +12,7 @@ from gymnasium.utils.env_checker import check_env
 
 import quad_env
 from quad_env.dynamics.layout import L_CMD, LANES
-from quad_env.envs import QuadCore, QuadEnv, SB3VecEnv
+from quad_env.envs import QuadCore, QuadEnv
 from quad_env.envs.core import R_MAX
 from quad_env.envs.layout import ENV_LANE_ROWS
 
@@ -26,6 +26,7 @@ def make(env_id, **kw):
 HEADLESS = "render_mode='human': no display"  # the one warning of a machine without a screen
 
 
+@pytest.mark.extra("rerun")  # the checker renders render_mode="human" too
 @pytest.mark.parametrize("env_id", IDS)
 def test_gymnasium_check_env_without_warnings(env_id):
     """The checker also renders every declared mode: frames in rgb_array; in human, on this
@@ -36,6 +37,7 @@ def test_gymnasium_check_env_without_warnings(env_id):
     assert [str(w.message) for w in rec if not str(w.message).startswith(HEADLESS)] == []
 
 
+@pytest.mark.extra("train")
 @pytest.mark.parametrize("env_id", IDS)
 def test_sb3_check_env_without_warnings(env_id):
     from stable_baselines3.common.env_checker import check_env as sb3_check
@@ -233,10 +235,13 @@ def test_crashing_never_pays(env_id):
     assert worst > 0.0
 
 
+@pytest.mark.extra("train")
 def test_sb3_adapter_ppo_and_sac_train():
     import torch
     from stable_baselines3 import PPO, SAC
     from stable_baselines3.common.vec_env import VecMonitor
+
+    from quad_env.envs import SB3VecEnv
 
     torch.set_num_threads(1)
     env = VecMonitor(SB3VecEnv.make("quad_env/Hover-v0", 8, max_episode_steps=50))
@@ -245,7 +250,10 @@ def test_sb3_adapter_ppo_and_sac_train():
     SAC("MlpPolicy", env, learning_starts=20, seed=0).learn(200)
 
 
+@pytest.mark.extra("train")
 def test_sb3_adapter_reports_truncation_and_terminal_obs():
+    from quad_env.envs import SB3VecEnv
+
     env = SB3VecEnv.make("quad_env/Hover-v0", 2, max_episode_steps=5)
     env.reset()
     for _ in range(5):
@@ -370,6 +378,7 @@ def test_landing_ahead_of_the_reference_does_not_pay():
     assert early["reward_terminal"] == 0.0
 
 
+@pytest.mark.extra("train")
 def test_one_rk4_step_per_control_step_is_converged():
     """The default substeps = 1: the feedback baseline flies the same first 20 s of the Circle
     (spin-up from rest, then turning all the time) to within 1e-6 m with 8 substeps."""
@@ -393,11 +402,19 @@ def test_one_rk4_step_per_control_step_is_converged():
     assert 0 < diff < 1e-6
 
 
-def test_making_envs_imports_neither_sb3_nor_torch():
-    """Only the SB3 adapter needs them (2 s of imports here); it is imported when asked for."""
+def test_making_envs_imports_none_of_the_extras():
+    """The envs need only the core (gymnasium, numpy, numba, Pillow); the SB3 adapter imports
+    SB3 and torch (2 s of imports here) when asked for, or names the extra that installs it."""
     code = ("import sys, gymnasium as gym, quad_env\n"
-            "gym.make('quad_env/Hover-v0'); gym.make_vec('quad_env/Circle-v0', num_envs=2)\n"
-            "assert not {'torch', 'stable_baselines3'} & set(sys.modules), 'imported'\n"
-            "from quad_env.envs import SB3VecEnv\n"
-            "assert SB3VecEnv.__module__ == 'quad_env.envs.sb3' and 'torch' in sys.modules\n")
+            "e = gym.make('quad_env/Hover-v0', render_mode='rgb_array'); e.reset(); e.render()\n"
+            "gym.make_vec('quad_env/Circle-v0', num_envs=2)\n"
+            "heavy = {'torch', 'stable_baselines3', 'rerun', 'ray', 'matplotlib', 'moviepy',\n"
+            "         'tensorboard', 'tqdm', 'rich'}\n"
+            "assert not heavy & set(sys.modules), heavy & set(sys.modules)\n"
+            "try:\n"
+            "    from quad_env.envs import SB3VecEnv\n"
+            "except ImportError as exc:\n"
+            "    assert 'quad_env[train]' in str(exc), exc\n"
+            "else:\n"
+            "    assert SB3VecEnv.__module__ == 'quad_env.envs.sb3' and 'torch' in sys.modules\n")
     subprocess.run([sys.executable, "-c", code], check=True)

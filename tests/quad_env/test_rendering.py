@@ -91,6 +91,7 @@ def test_vector_env_renders_the_chosen_sub_envs():
         gym.make_vec("quad_env/Circle-v0", num_envs=4, render_mode="human")
 
 
+@pytest.mark.extra("video")
 def test_record_video_writes_a_playable_mp4(tmp_path):
     import imageio_ffmpeg
     from gymnasium.wrappers import RecordVideo
@@ -114,6 +115,21 @@ def test_record_video_writes_a_playable_mp4(tmp_path):
     assert frames[0].size == 640 * 480 * 3 and np.any(frames[0] != frames[-1])
 
 
+def test_a_missing_extra_is_named_before_anything_is_built(monkeypatch, tmp_path):
+    from quad_env import extras
+    from quad_env.envs.recording import RerunRecorder
+
+    monkeypatch.setattr(extras, "installed", lambda module: module != "rerun")
+    with pytest.raises(ImportError, match=r"render_mode='human' needs rerun.*quad_env\[rerun\]"):
+        gym.make("quad_env/Hover-v0", render_mode="human")
+    with pytest.raises(ImportError, match=r"RerunRecorder needs rerun.*quad_env\[rerun\]"):
+        RerunRecorder(gym.make("quad_env/Hover-v0"), tmp_path)
+    monkeypatch.setattr(extras, "installed", lambda module: module != "stable_baselines3")
+    with pytest.raises(ImportError, match=r"SB3VecEnv needs stable_baselines3.*quad_env\[train\]"):
+        from quad_env.envs import SB3VecEnv  # noqa: F401
+
+
+@pytest.mark.extra("rerun")
 def test_human_mode_without_a_display_warns_once_and_runs_on(monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
