@@ -207,6 +207,10 @@ def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
     from quad_env.threads import available_cpus
 
     out = out.resolve()
+    path = out / EXPERIMENT
+    if not resume and path.exists() and any(path.iterdir()):  # (before Ray starts)
+        raise SweepError(f"{path} already holds a sweep; pass --resume to continue it "
+                         f"or another --out")
     out.mkdir(parents=True, exist_ok=True)
     if address:
         ray.init(address=address, log_to_driver=False)
@@ -227,7 +231,6 @@ def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
         sched = ASHAScheduler(time_attr="timesteps", max_t=total,
                               grace_period=max(1, min(int(first_eval), total)),
                               reduction_factor=2)
-    path = out / EXPERIMENT
     t0 = time.time()
     try:
         if resume:
@@ -236,9 +239,6 @@ def run(algo: str, env_id: str, seeds: list[int], space: dict, out: Path, *,
             tuner = tune.Tuner.restore(str(path), trainable=trainable, resume_unfinished=True,
                                        resume_errored=False, restart_errored=False)
         else:
-            if path.exists() and any(path.iterdir()):
-                raise SweepError(f"{path} already holds a sweep; pass --resume to continue it "
-                                 f"or another --out")
             tuner = tune.Tuner(
                 trainable,
                 param_space={"seed": tune.grid_search(seeds), "params": to_tune(space)},
@@ -287,7 +287,7 @@ def _final(result, runs_root: Path, statuses: dict[str, tuple]) -> dict | None:
         if k in TRIAL_METRICS or k.startswith("success_"):
             row[k] = v
     row["node"] = m.get("node", "")
-    row["retries"] = failures
+    row["failures"] = failures
     row["run_dir"] = str(run)
     return row
 
@@ -410,9 +410,10 @@ def main_print(summary: dict, out: Path) -> None:
         if t["error"]:
             print(f"trial failed (seed {t['seed']}, {t['params']}): {t['error']}",
                   file=sys.stderr)
-        elif t["retries"]:
-            print(f"trial retried {t['retries']}x from its checkpoint, then {t['status']} "
-                  f"(seed {t['seed']}, {t['params']}): {t['run_dir']}", file=sys.stderr)
+        elif t["failures"]:
+            print(f"trial failed {t['failures']}x, retried from its checkpoint, then "
+                  f"{t['status']} (seed {t['seed']}, {t['params']}): {t['run_dir']}",
+                  file=sys.stderr)
     if summary["best"] is not None:
         print("best configuration, a block for configs/:\n")
         print(yaml.safe_dump(summary["best"], sort_keys=False))

@@ -2,7 +2,7 @@
 (no warnings from the backend, metadata that `twine check` passes), the wheel installed with the
 core only into a fresh venv on the oldest and the newest Python admitted, where every id makes,
 steps, resets and renders, without torch or any other extra; its compile cache written into
-site-packages and then loaded from it read-only. Scripts whose extra is missing name it."""
+site-packages, then loaded from it read-only with the same bits as the fresh compile. Scripts whose extra is missing name it."""
 
 import os
 import shutil
@@ -104,18 +104,19 @@ def test_the_core_wheel_runs_every_id_on_the_oldest_and_newest_python(dist, tmp_
     pkg = Path(first.stdout.split("quad_env from ")[1].split()[0]).parent
     assert any(pkg.rglob("*.nbi")), "the compile cache went into site-packages"
 
-    if os.geteuid() == 0 and shutil.which("mount"):  # site-packages made read-only for real
-        ro = subprocess.run(["mount", "--bind", "-o", "ro", str(pkg), str(pkg)],
-                            capture_output=True)
-        if ro.returncode == 0:
-            try:
-                again = subprocess.run([str(py), str(SMOKE)], capture_output=True, text=True,
-                                       env=env, cwd=tmp_path, timeout=600)
-            finally:
-                subprocess.run(["umount", str(pkg)], capture_output=True)
-            assert again.returncode == 0, again.stderr[-3000:]
-            assert "compiling" not in again.stderr  # loaded from the read-only cache
-            assert again.stdout.split()[-1] == first.stdout.split()[-1]  # the same bits
+    # again from the cache it wrote: the same bits as the fresh compile; site-packages made
+    # read-only for real where this user may bind-mount it so
+    ro = os.geteuid() == 0 and shutil.which("mount") is not None and subprocess.run(
+        ["mount", "--bind", "-o", "ro", str(pkg), str(pkg)], capture_output=True).returncode == 0
+    try:
+        again = subprocess.run([str(py), str(SMOKE)], capture_output=True, text=True, env=env,
+                               cwd=tmp_path, timeout=600)
+    finally:
+        if ro:
+            subprocess.run(["umount", str(pkg)], capture_output=True)
+    assert again.returncode == 0, again.stderr[-3000:]
+    assert "compiling" not in again.stderr  # loaded from the cache in site-packages
+    assert again.stdout.split()[-1] == first.stdout.split()[-1]  # fresh or cached: same bits
 
 
 @pytest.mark.parametrize("script, extra, module", [

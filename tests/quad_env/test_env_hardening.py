@@ -204,22 +204,21 @@ DIGEST = textwrap.dedent("""
 """)
 
 
-@pytest.mark.compile
-def test_same_seed_same_bits_whatever_ran_before_fresh_or_cached_any_thread_count(tmp_path):
+def test_same_seed_same_bits_whatever_ran_before_any_thread_count(tmp_path):
+    """(A fresh compile against its cache: tests/integration/test_packaging.py, in a fresh
+    install.)"""
     script = tmp_path / "digest.py"
     script.write_text(DIGEST)
-    cache = tmp_path / "numba_cache"
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(cache)}
 
     def digest(*args):
-        out = subprocess.run([sys.executable, str(script), *args], env=env, capture_output=True,
+        out = subprocess.run([sys.executable, str(script), *args], capture_output=True,
                              text=True, timeout=600, check=True)
         return out.stdout.strip().splitlines()[-1]
 
-    fresh = digest("alone", "2")  # compiles into an empty cache
-    assert digest("small-first", "2") == fresh  # loads it, after a small batch's step
-    assert digest("alone", "1") == fresh  # one thread
-    assert digest("small-first", "3") == fresh  # more threads than cores
+    alone = digest("alone", "2")
+    assert digest("small-first", "2") == alone  # after a small batch's step
+    assert digest("alone", "1") == alone  # one thread
+    assert digest("small-first", "3") == alone  # more threads than cores
 
 
 # ---- installs without a writable cache ---------------------------------------------------------

@@ -9,6 +9,7 @@ from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode
 
 import quad_env
+from quad_env.dynamics.layout import LANES
 from quad_env.envs import QuadVectorEnv
 from quad_env.envs.layout import BOOL_KEYS, INFO_KEYS, INT_KEYS
 
@@ -79,26 +80,38 @@ def test_native_equals_sync_vector_env_in_every_mode(env_id, mode):
     assert run_both(native, sync, acts, seed=11) >= 6
 
 
+@pytest.fixture
+def parallel_n(monkeypatch):
+    """A vehicle count that runs the parallel step: the threshold lowered to 16 (the sync
+    reference env makes one Python env per vehicle, 10 s for 259), then LANES + 3 vehicles:
+    two lane blocks over two threads, the second partial."""
+    monkeypatch.setattr(quad_env.dynamics, "PARALLEL_MIN_VEHICLES", 16)
+    monkeypatch.setattr(quad_env.dynamics.core, "PARALLEL_MIN_VEHICLES", 16)
+    return LANES + 3
+
+
 @pytest.mark.parametrize("mode", MODES, ids=lambda m: m.name)
-def test_native_equals_sync_with_substeps_another_integrator_and_many_threads(mode):
+def test_native_equals_sync_with_substeps_another_integrator_and_many_threads(mode, parallel_n):
     """The dynamics' other loops (two substeps of the report's scheme), and the parallel step
     (more vehicles than PARALLEL_MIN_VEHICLES on two threads, a partial lane block)."""
-    n = quad_env.dynamics.PARALLEL_MIN_VEHICLES + 3
+    n = parallel_n
     native, sync = make_pair("quad_env/Hover-v0", n, mode, 30, profile="perturbed",
                              substeps=2, integrator="report", num_threads=2)
+    assert native.unwrapped.core._threads == 2  # the parallel step
     acts = np.random.default_rng(3).uniform(-0.3, 0.3, (70, n, 4)).astype(np.float32)
     assert run_both(native, sync, acts, seed=3) >= n
 
 
 @pytest.mark.parametrize("mode", MODES, ids=lambda m: m.name)
-def test_native_equals_sync_when_buffered_draws_run_out(monkeypatch, mode):
+def test_native_equals_sync_when_buffered_draws_run_out(monkeypatch, mode, parallel_n):
     """Blocks of 2 resets and 5 noise rows: restarts inside the compiled step alternate with
     restarts that wait for Python to refill a block, on the parallel path too."""
     monkeypatch.setattr(quad_env.envs.core, "RESET_BLOCK", 2)
     monkeypatch.setattr(quad_env.envs.core, "NOISE_BLOCK", 5)
-    n = quad_env.dynamics.PARALLEL_MIN_VEHICLES + 3
+    n = parallel_n
     native, sync = make_pair("quad_env/Maneuver-v0", n, mode, 20, profile="perturbed",
                              random_start_time=True, num_threads=2)
+    assert native.unwrapped.core._threads == 2  # the parallel step
     acts = np.random.default_rng(5).uniform(-0.3, 0.3, (70, n, 4)).astype(np.float32)
     assert run_both(native, sync, acts, seed=5) >= n
 
