@@ -29,7 +29,8 @@ except ImportError as exc:
 
 from agents import interrupts  # noqa: E402
 from agents.baselines import AGENTS  # noqa: E402
-from agents.evaluation.main_job import MainJob, check_out, make_groups  # noqa: E402
+from agents.evaluation.main_job import (  # noqa: E402
+    DEFAULT_AGENTS, MainJob, check_out, make_groups)
 from agents.learned import AgentLoadError  # noqa: E402
 from agents.loading import NAMES  # noqa: E402
 from agents.runs import FolderBusy  # noqa: E402
@@ -47,9 +48,12 @@ def build_parser() -> argparse.ArgumentParser:
                         "skipped)")
     p.add_argument("--env", nargs="+", default=list(quad_env.ENVS), metavar="ID",
                    help=f"env ids, any of {', '.join(quad_env.ENVS)}")
-    p.add_argument("--episodes", type=int, default=10,
-                   help="episodes per agent, env and profile (a profile without randomness, "
-                        "such as nominal, runs one: every seed gives the same episode)")
+    # ("%(default).0s" prints nothing: it stops argparse from appending "(default: None)")
+    p.add_argument("--episodes", type=int, default=None,
+                   help="episodes per agent, env and profile (default: 10, and 50 on the "
+                        "Maneuver, whose agents land at close rates; a profile without "
+                        "randomness, such as nominal, runs one: every seed gives the same "
+                        "episode)%(default).0s")
     p.add_argument("--profile", nargs="+", default=["nominal", "perturbed"], metavar="PROFILE",
                    help=f"robustness profiles, any of {', '.join(sorted(PROFILES))}")
     p.add_argument("--seed", type=int, default=0, help="seed of the first episode (>= 0)")
@@ -67,7 +71,7 @@ def build_parser() -> argparse.ArgumentParser:
 def parse(argv):
     p = build_parser()
     a = p.parse_args(argv)
-    if a.episodes < 1:
+    if a.episodes is not None and a.episodes < 1:
         p.error(f"--episodes must be >= 1, got {a.episodes}")
     if a.seed < 0:
         p.error(f"--seed must be >= 0, got {a.seed}")
@@ -84,7 +88,7 @@ def parse(argv):
     if a.out is not None and Path(a.out).exists() and not Path(a.out).is_dir():
         p.error(f"--out {a.out!r} is an existing file; expected a folder (new or existing)")
     try:  # the extras the chosen features need
-        if any(agent not in AGENTS for agent in a.agent):
+        if any(agent not in AGENTS for agent in a.agent or DEFAULT_AGENTS):
             require("train", "a learned agent (--agent feedback feedforward need none)")
         if not a.no_plots:
             require("plots", "evaluate.py's plots (--no-plots skips them)")
@@ -112,7 +116,7 @@ def main(argv=None) -> int:
         return 2
     if "torch" in sys.modules:  # (a learned agent: the analytic ones need no torch)
         sys.modules["torch"].set_num_threads(a.threads)  # small MLPs: one thread is fastest
-    job = MainJob(groups, out, episodes=a.episodes, seed=a.seed, vehicle=a.vehicle,
+    job = MainJob(groups, out, seed=a.seed, vehicle=a.vehicle,
                   record=a.record, plots=not a.no_plots, progress=not a.no_progress,
                   argv=argv, skipped=skipped)
     try:

@@ -41,9 +41,17 @@ class Group:
     episodes: int
 
 
-def episodes_for(profile: str, asked: int) -> int:
+#: episodes per random profile when none are asked for: the Maneuver's landing rates lie close
+#: together (62 to 68 % over 100 episodes), and 10 episodes give a 95 % interval of +/- 25 %
+DEFAULT_EPISODES = {"quad_env/Maneuver-v0": 50}
+DEFAULT_EPISODES_OTHERS = 10
+
+
+def episodes_for(profile: str, asked: int | None, env_id: str) -> int:
     """A profile without randomness gives the same episode for every seed: it runs once."""
-    return 1 if PROFILES[profile].is_deterministic else asked
+    if PROFILES[profile].is_deterministic:
+        return 1
+    return asked if asked is not None else DEFAULT_EPISODES.get(env_id, DEFAULT_EPISODES_OTHERS)
 
 
 def check_out(out: Path) -> None:
@@ -53,7 +61,7 @@ def check_out(out: Path) -> None:
     (out / ".write_test").unlink()
 
 
-def make_groups(agents, env_ids, profiles, episodes: int, vehicle: str
+def make_groups(agents, env_ids, profiles, episodes: int | None, vehicle: str
                 ) -> tuple[list[Group], list[str]]:
     """The groups to run and the default agents skipped (a shipped policy that is missing);
     an agent asked for by name that cannot be loaded raises AgentLoadError or ValueError."""
@@ -68,7 +76,7 @@ def make_groups(agents, env_ids, profiles, episodes: int, vehicle: str
                 skipped.append(f"{spec} on {env_id}: {exc}")
                 continue
             name = Path(spec).name if spec not in NAMES else spec
-            groups += [Group(env_id, name, agent, prof, episodes_for(prof, episodes))
+            groups += [Group(env_id, name, agent, prof, episodes_for(prof, episodes, env_id))
                        for prof in profiles]
     return groups, skipped
 
@@ -82,7 +90,7 @@ class MainJob:
     """Runs the groups into `out`: results.json/csv and summary.md rewritten after each group
     (atomically), .rrd recordings, then plots and the table. Ctrl-C keeps what finished."""
 
-    def __init__(self, groups: list[Group], out: Path, *, episodes: int, seed: int,
+    def __init__(self, groups: list[Group], out: Path, *, seed: int,
                  vehicle: str, record: str, plots: bool, progress: bool, argv: list[str],
                  skipped=()):
         self.groups, self.out, self.seed, self.vehicle = groups, out, seed, vehicle
@@ -96,8 +104,8 @@ class MainJob:
                      "machine": f"{platform.machine()}, {platform.system()}, {os.cpu_count()} "
                                 f"CPUs, Python {platform.python_version()}",
                      "command": shlex.join(["python", "evaluate.py", *argv]),
-                     "git_commit": git_commit(), "episodes": episodes, "seed": seed,
-                     "vehicle": vehicle,
+                     "git_commit": git_commit(), "seed": seed, "vehicle": vehicle,
+                     "episodes": {f"{g.env_id} {g.profile}": g.episodes for g in groups},
                      "skipped": self.skipped}
         self.rows: list[dict] = []
         self.logs_by_task: dict[tuple, dict] = {}

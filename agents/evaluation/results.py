@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from pathlib import Path
 
 import numpy as np
@@ -32,8 +33,22 @@ def episode_row(agent: str, env_id: str, profile: str, vehicle: str, ep: dict) -
             "terminated": bool(ep["terminated"])}
 
 
+def wilson_interval(successes: int, n: int, z: float = 1.96) -> tuple[float, float]:
+    """The Wilson score interval of a success rate, `successes` of `n` episodes (95 % for
+    z = 1.96): unlike mean +/- 2 standard errors it stays inside [0, 1] and is not empty at
+    0 or n successes."""
+    if n < 1:
+        raise ValueError(f"n must be >= 1, got {n}")
+    p = successes / n
+    denom = 1.0 + z * z / n
+    center = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return max(0.0, center - half), min(1.0, center + half)
+
+
 def summarize(rows: list[dict]) -> list[dict]:
-    """Mean and standard deviation per (agent, env, profile) over episodes."""
+    """Mean and standard deviation per (agent, env, profile) over episodes, and the success
+    rate's 95 % interval (`success_ci95`)."""
     groups: dict[tuple, list[dict]] = {}
     for r in rows:
         groups.setdefault((r["agent"], r["env_id"], r["profile"]), []).append(r)
@@ -47,6 +62,7 @@ def summarize(rows: list[dict]) -> list[dict]:
             if m == "touchdown_speed" and vals.size:
                 s["touchdown_speed_max"] = float(vals.max())
                 s["touchdowns"] = int(vals.size)
+        s["success_ci95"] = list(wilson_interval(sum(bool(r["success"]) for r in rs), len(rs)))
         out.append(s)
     return out
 
@@ -61,16 +77,21 @@ def _fmt(s, m, digits=3, scale=1.0):
 
 
 def markdown_table(summary: list[dict]) -> str:
-    head = ("| env | profile | agent | episodes | success | pos RMSE [m] | max err [m] | "
-            "heading err [deg] | touchdown [m/s] | energy [Wh] | return |")
+    head = ("| env | profile | agent | episodes | success (95 % interval) | pos RMSE [m] | "
+            "max err [m] | heading err [deg] | touchdown [m/s] | energy [Wh] | return |")
     lines = [head, "|" + "---|" * 11]
     for s in sorted(summary, key=lambda s: (s["env_id"], s["profile"], s["agent"])):
         td = "-" if s.get("touchdown_speed_mean") is None else (
             f"{s['touchdown_speed_mean']:.4f} (max {s['touchdown_speed_max']:.4f})")
+        deterministic = PROFILES[s["profile"]].is_deterministic
         episodes = f"{s['episodes']}" + (" (deterministic)" if s["episodes"] == 1
-                                          and PROFILES[s["profile"]].is_deterministic else "")
+                                          and deterministic else "")
+        success = f"{100 * s['success_mean']:.0f} %"
+        if not deterministic:  # (one episode of a deterministic profile is all of them)
+            lo, hi = s["success_ci95"]
+            success += f" ({100 * lo:.0f}-{100 * hi:.0f})"
         lines.append(f"| {s['env_id'].split('/')[-1]} | {s['profile']} | {s['agent']} | "
-                     f"{episodes} | {100 * s['success_mean']:.0f} % | "
+                     f"{episodes} | {success} | "
                      f"{_fmt(s, 'pos_rmse', 4)} | {_fmt(s, 'max_pos_err', 3)} | "
                      f"{_fmt(s, 'max_heading_err_deg', 2)} | {td} | {_fmt(s, 'energy_wh', 3)} | "
                      f"{_fmt(s, 'return', 0)} |")

@@ -245,7 +245,7 @@ def test_record_all_warns_before_it_starts_when_the_disk_has_less_than_its_estim
 
     groups, _ = main_job.make_groups(["feedforward"], ["quad_env/Hover-v0"], ["perturbed"], 2,
                                      "ae352")
-    job = main_job.MainJob(groups, tmp_path, episodes=2, seed=0, vehicle="ae352", record="all",
+    job = main_job.MainJob(groups, tmp_path, seed=0, vehicle="ae352", record="all",
                            plots=False, progress=False, argv=[])
     monkeypatch.setattr(main_job, "free_space", lambda path: 10**12)
     job.warn_size()

@@ -212,7 +212,9 @@ def test_bad_output_and_seed_are_refused_before_any_episode(tmp_path):
     r = evaluate("--seed", "-1")
     assert r.returncode == 2 and "--seed must be >= 0" in r.stderr
     r = evaluate("--help")
-    assert r.returncode == 0 and "(default: 10)" in r.stdout
+    episodes = " ".join(r.stdout.split("--episodes EPISODES")[-1].split("--profile")[0].split())
+    assert r.returncode == 0 and "(default: 10, and 50 on the Maneuver" in episodes
+    assert "None" not in episodes
 
 
 def test_every_flag_of_both_scripts_has_help():
@@ -244,3 +246,35 @@ def test_ctrl_c_keeps_the_groups_that_finished(tmp_path):
     data = json.loads((out / "results.json").read_text())
     assert data["meta"]["status"] == "interrupted"
     assert 2 <= len(data["episodes"]) < 12 and "interrupted:" in stderr
+
+
+def test_the_success_interval_is_wilsons_and_the_table_shows_it_where_episodes_vary():
+    from agents.evaluation.results import markdown_table, summarize, wilson_interval
+
+    assert wilson_interval(8, 10) == pytest.approx((0.4902, 0.9433), abs=1e-4)
+    assert wilson_interval(0, 10) == pytest.approx((0.0, 0.2775), abs=1e-4)
+    assert wilson_interval(10, 10) == pytest.approx((0.7225, 1.0), abs=1e-4)
+    lo, hi = wilson_interval(34, 50)
+    assert lo < 0.68 < hi and hi - lo < wilson_interval(7, 10)[1] - wilson_interval(7, 10)[0]
+    with pytest.raises(ValueError, match="n must be >= 1"):
+        wilson_interval(0, 0)
+    row = {"agent": "a", "env_id": "quad_env/Hover-v0", "pos_rmse": 0.1, "max_pos_err": 0.2,
+           "max_heading_err_deg": 1.0, "touchdown_speed": None, "energy_wh": 1.0,
+           "battery_fraction": 0.1, "return": 1.0, "steps": 10}
+    rows = ([dict(row, profile="perturbed", success=k < 8) for k in range(10)]
+            + [dict(row, profile="nominal", success=True)])
+    table = markdown_table(summarize(rows))
+    assert "| perturbed | a | 10 | 80 % (49-94) |" in table
+    assert "| nominal | a | 1 (deterministic) | 100 % |" in table
+
+
+def test_the_main_job_runs_50_perturbed_maneuver_episodes_unless_told_otherwise():
+    from agents.evaluation.main_job import make_groups
+
+    groups, _ = make_groups(["feedforward"], ["quad_env/Maneuver-v0", "quad_env/Hover-v0"],
+                            ["nominal", "perturbed"], None, "ae352")
+    assert [(g.env_id, g.profile, g.episodes) for g in groups] == [
+        ("quad_env/Maneuver-v0", "nominal", 1), ("quad_env/Maneuver-v0", "perturbed", 50),
+        ("quad_env/Hover-v0", "nominal", 1), ("quad_env/Hover-v0", "perturbed", 10)]
+    groups, _ = make_groups(["feedforward"], ["quad_env/Maneuver-v0"], ["perturbed"], 3, "ae352")
+    assert groups[0].episodes == 3

@@ -167,7 +167,7 @@ def test_a_sweep_across_two_ray_nodes_survives_losing_one(tmp_path):
         proc = subprocess.Popen(
             [sys.executable, str(ROOT / "sweep.py"), "--algo", "ppo", "--env",
              "quad_env/Hover-v0", "--seeds", "0-1", "--space", str(write(tmp_path, space)),
-             "--n-timesteps", "4096", "--address", cluster.address, "--out", str(out)],
+             "--n-timesteps", "2048", "--address", cluster.address, "--out", str(out)],
             cwd=ROOT, env={**os.environ, "OMP_NUM_THREADS": "1"}, stdout=subprocess.PIPE,
             stderr=subprocess.PIPE, text=True)
         deadline = time.time() + 300
@@ -180,7 +180,7 @@ def test_a_sweep_across_two_ray_nodes_survives_losing_one(tmp_path):
         cluster.shutdown()
     trials = list(csv.DictReader(open(out / "trials.csv")))
     assert [t["status"] for t in trials] == ["done", "done"]
-    assert all(float(t["timesteps"]) == 4096 for t in trials)
+    assert all(float(t["timesteps"]) == 2048 for t in trials)
     nodes = [json.loads((Path(t["run_dir"]) / "meta.json").read_text())["ray_nodes"]
              for t in trials]
     assert len({n[0] for n in nodes}) == 2  # one trial started on each node

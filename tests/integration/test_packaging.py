@@ -88,7 +88,8 @@ def test_the_core_wheel_runs_every_id_on_the_oldest_and_newest_python(dist, tmp_
     venv = tmp_path / "venv"
     subprocess.run([str(python), "-m", "venv", str(venv)], check=True, timeout=120)
     py = venv / "bin" / "python"
-    pip = subprocess.run([str(py), "-m", "pip", "install", "-q", str(next(out.glob("*.whl")))],
+    pip = subprocess.run([str(py), "-m", "pip", "install", "-q", "--no-compile",
+                          str(next(out.glob("*.whl")))],
                          capture_output=True, text=True, timeout=600)
     assert pip.returncode == 0, pip.stderr[-3000:]
     freeze = subprocess.run([str(py), "-m", "pip", "freeze"], capture_output=True, text=True,
