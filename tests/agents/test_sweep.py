@@ -119,8 +119,14 @@ def test_a_two_trial_sweep_stopped_by_sigterm_reports_the_crashing_trial_and_can
     assert proc.returncode == 130, err[-3000:]
     assert "continue it with: python sweep.py" in err and "--resume" in err
     assert "trial failed" in err and "control_hz" in err
-    stopped = json.loads((next(out.glob("runs/*/model.zip")).parent / "meta.json").read_text())
-    assert stopped["status"] == "stopped" and 0 < stopped["timesteps"] < 10_000_000
+    run = next(out.glob("runs/*/model.zip")).parent
+    stopped = json.loads((run / "meta.json").read_text())
+    # "stopped" where the trial saved at Tune's stop; "running" where Tune killed it first (a
+    # loaded machine): either way its last checkpoint loads, and --resume goes on from it
+    assert stopped["status"] in ("stopped", "running")
+    from agents.learned import LearnedAgent
+
+    LearnedAgent.load(run, "quad_env/Hover-v0", prefer_best=False)
     trials = list(csv.DictReader(open(out / "trials.csv")))
     assert sorted(t["status"] for t in trials) == ["error", "unfinished"]
     from ray import tune

@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from in_process import in_process
 import yaml
 
 from agents.training import config as cfg
@@ -29,11 +30,8 @@ TINY = {
 }
 
 
-def train(*args, timeout=300, **kw):
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    return subprocess.run([sys.executable, str(ROOT / "train.py"), "--no-progress", *args],
-                          capture_output=True, text=True, timeout=timeout, cwd=ROOT, env=env,
-                          **kw)
+def train(*args):
+    return in_process("train.py", *args)
 
 
 def tiny(algo, run_dir, steps=512, env_id="quad_env/Hover-v0"):

@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 
 import pytest
+from in_process import in_process
 
 from agents.learned import AgentLoadError, LearnedAgent
 from agents.loading import POLICY_DIR
@@ -36,9 +37,8 @@ def test_a_run_without_its_normalisation_statistics_is_refused(tmp_path):
     assert r.returncode == 2 and "vecnormalize.pkl" in r.stderr and "missing" in r.stderr
 
 
-def _train(*args, **kw):
-    return subprocess.run([sys.executable, str(ROOT / "train.py"), "--no-progress", *args],
-                          capture_output=True, text=True, timeout=300, cwd=ROOT, **kw)
+def _train(*args):
+    return in_process("train.py", *args)
 
 
 def test_train_refuses_bad_hyperparameters_before_building_anything(tmp_path):
