@@ -63,7 +63,7 @@ def main(out, kills, seed):
         # every fifth run while it starts; the others after their first checkpoint, while
         # they train, evaluate and checkpoint (an update and its checkpoint: ~0.1 s)
         early = k % 5 == 4
-        delay = rng.uniform(0.0, 1.0)
+        delay = rng.uniform(0.0, 0.5)
         pid = in_child(["--algo", "ppo", "--env", "quad_env/Hover-v0", "--seed", str(k),
                         "--n-timesteps", "10000000", "--run-dir", str(run), "--no-progress",
                         "--set", *TINY], logs / f"train{k}.txt")

@@ -65,24 +65,27 @@ SHIPPED_PPO = (POLICY_DIR / "ppo" / "Hover-v0" / "config.yaml").is_file()
 
 
 def test_evaluate_writes_everything_and_agrees_with_direct_rollouts(tmp_path):
+    """(The Circle and the Maneuver: the Hover's 6000-step episodes would double the time and
+    test the same code.)"""
     agents = ["feedforward", "feedback"] + (["ppo"] if SHIPPED_PPO else [])
+    envs = IDS[1:]
     out = tmp_path / "ev"
-    r = evaluate("--agent", *agents, "--episodes", "1", "--profile", "perturbed", "--seed", "7",
-                 "--out", str(out))
+    r = evaluate("--agent", *agents, "--env", *envs, "--episodes", "1", "--profile",
+                 "perturbed", "--seed", "7", "--out", str(out))
     assert r.returncode == 0, r.stderr
     assert "| env | profile | agent |" in r.stdout and str(out) in r.stdout
     data = json.loads((out / "results.json").read_text())
     rows = list(csv.DictReader(open(out / "results.csv")))
-    assert len(rows) == len(data["episodes"]) == 3 * len(agents)
+    assert len(rows) == len(data["episodes"]) == len(envs) * len(agents)
     for col in ("agent", "env_id", "profile", "seed", "success", "pos_rmse", "max_pos_err",
                 "touchdown_speed", "energy_wh", "return", "steps"):
         assert col in rows[0]
-    for env_id in IDS:
+    for env_id in envs:
         name = env_id.split("/")[-1]
         assert (out / "plots" / f"{name}_perturbed.png").stat().st_size > 10_000
         for agent in agents:
             assert (out / "recordings" / name / f"{agent}_perturbed_seed7.rrd").is_file()
-    assert (out / "summary.md").read_text().count("| perturbed |") == 3 * len(agents)
+    assert (out / "summary.md").read_text().count("| perturbed |") == len(envs) * len(agents)
     # the JSON's metrics are those of a direct rollout of the env with the same seed
     from agents.loading import load_agent
 
