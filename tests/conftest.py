@@ -2,6 +2,7 @@
 
 - One thread per BLAS and torch pool, as `.ci/run` sets it, so that tests running side by side
   (pytest-xdist) do not oversubscribe the cores with small MLPs.
+- Tests marked `long` run first, handed one at a time to whichever worker is free.
 - A test marked `extra("train")` (any extra of `quad_env.extras.EXTRAS`) is skipped where that
   extra is not installed: the core's tests run on a core install (`tests/other_pythons.sh`).
 - With pytest-xdist, the controller compiles the env step and the dynamics once before the
@@ -18,6 +19,9 @@ os.environ.setdefault("OMP_NUM_THREADS", "1")
 
 
 def pytest_collection_modifyitems(config, items):
+    # the longest first, one at a time to whichever worker is free (--dist load
+    # --maxschedchunk 1): the suite ends when its last long test does
+    items.sort(key=lambda item: item.get_closest_marker("long") is None)
     from quad_env.extras import EXTRAS
 
     for item in items:

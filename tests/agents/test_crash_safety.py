@@ -88,6 +88,7 @@ def test_evaluate_keeps_the_finished_groups_on_sighup(tmp_path):
     assert data["meta"]["status"] == "interrupted" and 2 <= len(data["episodes"]) < 12
 
 
+@pytest.mark.long
 def test_a_folder_in_use_is_refused_naming_its_process_and_a_dead_ones_lock_blocks_nothing(
         tmp_path):
     run = tmp_path / "run"
@@ -201,6 +202,7 @@ def test_a_full_disk_during_a_checkpoint_keeps_the_last_one_and_exits_1(full_dis
     assert not list(run.glob("tmp_*"))
 
 
+@pytest.mark.long
 def test_twenty_folders_killed_at_random_instants_each_load_or_resume(tmp_path):
     """SIGKILL at random instants of tiny runs that checkpoint and evaluate at every update
     (forked from one process that imported torch once): every file parses, a model present

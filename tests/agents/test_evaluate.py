@@ -64,6 +64,7 @@ def column(chunks, name):
 SHIPPED_PPO = (POLICY_DIR / "ppo" / "Hover-v0" / "config.yaml").is_file()
 
 
+@pytest.mark.long
 def test_evaluate_writes_everything_and_agrees_with_direct_rollouts(tmp_path):
     """(The Circle and the Maneuver: the Hover's 6000-step episodes would double the time and
     test the same code.)"""

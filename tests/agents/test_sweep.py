@@ -86,6 +86,7 @@ def test_bad_flags_fail_before_ray_starts(tmp_path):
     assert not (tmp_path / "s").exists() and "Ray instance" not in r.stderr
 
 
+@pytest.mark.long
 def test_a_two_trial_sweep_stopped_by_sigterm_reports_the_crashing_trial_and_can_resume(
         tmp_path):
     """On local Ray: SIGTERM (a scheduler's stop) ends the sweep as Ctrl-C does: Tune saves its
@@ -157,6 +158,7 @@ def test_a_resumed_sweep_still_reports_the_trial_that_errored_before_it_stopped(
     assert _final(result, tmp_path, {}) is None  # a trial Tune never started
 
 
+@pytest.mark.long
 def test_a_sweep_across_two_ray_nodes_survives_losing_one(tmp_path):
     """`sweep.py --address` on a two-node cluster on this machine (Ray's own `Cluster`, one CPU
     per node): one trial on each node; the worker node is removed mid-sweep, its trial is
@@ -173,12 +175,19 @@ def test_a_sweep_across_two_ray_nodes_survives_losing_one(tmp_path):
         proc = subprocess.Popen(
             [sys.executable, str(ROOT / "sweep.py"), "--algo", "ppo", "--env",
              "quad_env/Hover-v0", "--seeds", "0-1", "--space", str(write(tmp_path, space)),
-             "--n-timesteps", "2048", "--address", cluster.address, "--out", str(out)],
+             "--n-timesteps", "4096", "--address", cluster.address, "--out", str(out)],
             cwd=ROOT, env={**os.environ, "OMP_NUM_THREADS": "1"}, stdout=subprocess.PIPE,
             stderr=subprocess.PIPE, text=True)
+        def on_worker():  # the run folder of the trial on the worker node, once checkpointed
+            for meta in out.glob("runs/*/meta.json"):  # (written atomically: whole or old)
+                nodes = json.loads(meta.read_text()).get("ray_nodes", [])
+                if nodes == [worker.node_id] and (meta.parent / "model.zip").is_file():
+                    return meta.parent
+            return None
+
         deadline = time.time() + 300
-        while len(list(out.glob("runs/*/model.zip"))) < 2 and time.time() < deadline:
-            time.sleep(0.1)
+        while on_worker() is None and time.time() < deadline:
+            time.sleep(0.05)
         cluster.remove_node(worker)  # its raylet and its trial's process: gone
         _, err = proc.communicate(timeout=300)
         assert proc.returncode == 0, err[-3000:]
@@ -186,7 +195,7 @@ def test_a_sweep_across_two_ray_nodes_survives_losing_one(tmp_path):
         cluster.shutdown()
     trials = list(csv.DictReader(open(out / "trials.csv")))
     assert [t["status"] for t in trials] == ["done", "done"]
-    assert all(float(t["timesteps"]) == 2048 for t in trials)
+    assert all(float(t["timesteps"]) == 4096 for t in trials)
     nodes = [json.loads((Path(t["run_dir"]) / "meta.json").read_text())["ray_nodes"]
              for t in trials]
     assert len({n[0] for n in nodes}) == 2  # one trial started on each node

@@ -40,6 +40,7 @@ def tiny(algo, run_dir, steps=512, env_id="quad_env/Hover-v0"):
                  str(run_dir), "--set", *TINY[algo][:1], "--set", *TINY[algo][1:])
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
 def test_tiny_run_writes_a_loadable_self_describing_folder_and_resumes(algo, tmp_path):
     run = tmp_path / "run"

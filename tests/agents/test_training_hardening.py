@@ -57,6 +57,7 @@ def test_train_refuses_bad_hyperparameters_before_building_anything(tmp_path):
             cfg.load("ppo", "quad_env/Hover-v0", None, dict([item]))
 
 
+@pytest.mark.long
 def test_train_resume_gives_clear_messages(tmp_path):
     run = tmp_path / "run"
     r = _train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--n-timesteps", "256",

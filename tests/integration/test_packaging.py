@@ -78,6 +78,7 @@ def test_the_wheel_and_the_sdist_build_without_warnings_and_pass_twine_check(dis
     assert "License-Expression: MIT" in lines
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("which", ["oldest", "newest"])
 def test_the_core_wheel_runs_every_id_on_the_oldest_and_newest_python(dist, tmp_path, which):
     version = admitted()[0 if which == "oldest" else 1]

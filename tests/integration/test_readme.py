@@ -15,6 +15,7 @@ def test_the_readme_has_its_snippets():
     assert len(BLOCKS) >= 2 and any("make_vec_env" in b for b in BLOCKS)
 
 
+@pytest.mark.long
 @pytest.mark.parametrize("k", range(len(BLOCKS)))
 def test_readme_snippet_runs(k, tmp_path, monkeypatch):
     import torch
