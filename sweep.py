@@ -20,7 +20,7 @@ from quad_env.extras import require
 
 try:
     require("train", "sweep.py")
-    require("sweep", "sweep.py", ("ray", "matplotlib"))
+    require("sweep", "sweep.py")
 except ImportError as exc:
     sys.exit(f"error: {exc}")
 

@@ -31,7 +31,7 @@ from pathlib import Path
 
 import yaml
 
-from quad_env.files import WriteError, describe_free, write_atomic
+from quad_env.files import replace_via, write_atomic
 
 MODEL, NORM, CONFIG, META = "model.zip", "vecnormalize.pkl", "config.yaml", "meta.json"
 REPLAY_BUFFER, EVALUATIONS, BEST, SCORE = ("replay_buffer.pkl", "evaluations.csv", "best",
@@ -118,14 +118,8 @@ def save_run_state(model, folder: Path, replay_buffer: bool = False) -> None:
 
 
 def _save_renamed(save, path: Path) -> None:
-    tmp = path.with_name("tmp_" + path.name)
-    try:
-        save(tmp)
-        tmp.replace(path)
-    except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise WriteError(exc.errno, f"could not write {path}: {exc.strerror or exc} "
-                                    f"({describe_free(path)})") from exc
+    # "tmp_model.zip", not "model.zip.tmp": SB3 appends ".zip" to a name without it
+    replace_via(path, save, path.with_name("tmp_" + path.name))
 
 
 def read_best_score(run_dir: Path) -> tuple[float, float] | None:

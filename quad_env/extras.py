@@ -12,7 +12,7 @@ EXTRAS = {  # extra: the modules it provides that the code imports
     "train": ("stable_baselines3", "torch", "yaml", "tqdm", "rich", "tensorboard"),
     "rerun": ("rerun",),
     "video": ("moviepy",),
-    "sweep": ("ray",),
+    "sweep": ("ray", "matplotlib"),  # (with [train], which sweep.py checks too)
     "plots": ("matplotlib",),
 }
 

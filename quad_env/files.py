@@ -31,13 +31,22 @@ def describe_free(path: str | Path) -> str:
 
 def write_atomic(path: str | Path, data: str | bytes) -> None:
     """Write `data` to `path` through `path.tmp`, renamed over it (WriteError on failure)."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    try:
+
+    def write(tmp: Path) -> None:
         with open(tmp, "wb") as f:
             f.write(data.encode() if isinstance(data, str) else data)
             f.flush()
             os.fsync(f.fileno())
+
+    replace_via(Path(path), write)
+
+
+def replace_via(path: Path, write, tmp: Path | None = None) -> None:
+    """`write(tmp)` to a temporary file beside `path` (default `path.tmp`), then rename it over
+    `path`; on failure the temporary file is removed and WriteError names `path`."""
+    tmp = tmp or path.with_name(path.name + ".tmp")
+    try:
+        write(tmp)
         tmp.replace(path)
     except OSError as exc:
         tmp.unlink(missing_ok=True)

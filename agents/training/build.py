@@ -81,8 +81,8 @@ def action_noise(block: dict):
     import numpy as np
     from stable_baselines3.common.noise import NormalActionNoise, OrnsteinUhlenbeckActionNoise
 
-    klass = {"normal": NormalActionNoise,
-             "ornstein-uhlenbeck": OrnsteinUhlenbeckActionNoise}[block["noise_type"]]
+    klass = dict(zip(cfg.NOISE_TYPES, (NormalActionNoise, OrnsteinUhlenbeckActionNoise),
+                     strict=True))[block["noise_type"]]
     return klass(np.zeros(4), np.full(4, float(block.get("noise_std", 0.1))))
 
 

@@ -39,7 +39,7 @@ BLOCK_KEYS = {
                            "ornstein-uhlenbeck"),
     "noise_std": ((int, float), "std of that noise, in action units"),
 }
-NOISE_TYPES = ("normal", "ornstein-uhlenbeck")
+NOISE_TYPES = ("normal", "ornstein-uhlenbeck")  # (agents.training.build.action_noise)
 CURRICULUM_KEYS = {
     "every": ((int, float), "env steps between two growths of the weights"),
     "factors": ((dict,), "reward weight name -> factor per growth"),

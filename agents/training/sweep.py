@@ -19,11 +19,10 @@ Each trial writes the run folder that train.py writes (under its trial directory
 every evaluation to Tune: `success` (the mean of the evaluated profiles), `success_<profile>`,
 `episode_return`, `pos_rmse`, `timesteps`, `wall_s`, `trial_s` and `node` (the Ray node it ran
 on); ASHA stops weak trials on `score`, the success rate with ties broken by the return (as
-train.py picks `best/`). Results
-(`--out`): `results.csv` and `results.md` (one row per configuration: success over the seeds,
-RMSE, wall-clock, env steps), `trials.csv` (one row per trial, its error if it failed),
-`best.yaml` (the best configuration as a block for `configs/`) and `trials.png` (every trial's
-success against wall-clock).
+train.py picks `best/`). Results (`--out`): `results.csv` and `results.md` (one row per
+configuration: success over the seeds, RMSE, wall-clock, env steps), `trials.csv` (one row per
+trial, its error if it failed), `best.yaml` (the best configuration as a block for `configs/`)
+and `trials.png` (every trial's success against wall-clock).
 
 A trial that fails (its node lost, its process killed) is retried once, resuming its run from
 its last checkpoint; a second failure is reported in `trials.csv` and the summary.

@@ -44,6 +44,10 @@ START_RANGES = {"pos_m": ("start_pos_spread", 1.0, 5.0),
 _FLOAT32 = np.dtype(np.float32)
 
 
+def _checked_weights(weights: dict) -> dict:
+    return {k: arguments.number(k, v, low=0.0) for k, v in weights.items()}
+
+
 class StepResult(NamedTuple):
     """What `QuadCore.step` returns (all fresh arrays, except final_obs and pending, which are
     the core's and valid until the next step, and final_state but in SAME_STEP mode): the
@@ -120,7 +124,7 @@ class QuadCore:
         weights = dict(zip(L.REWARD_WEIGHTS, (position_weight, velocity_weight, heading_weight,
                                               alive_weight, rate_weight, effort_weight,
                                               crash_penalty), strict=True))
-        self.reward_weights = {k: arguments.number(k, v, low=0.0) for k, v in weights.items()}
+        self.reward_weights = _checked_weights(weights)
         span = task.reference.start_span if random_start_time else 0.0
         self._check_fits(span, control_hz, profile)
         self.w_hover = self.params.hover_rotor_speed
@@ -168,11 +172,14 @@ class QuadCore:
         if unknown:
             raise ValueError(f"unknown reward weight(s) {unknown}; expected some of "
                              f"{list(L.REWARD_WEIGHTS)}")
-        checked = {k: arguments.number(k, v, low=0.0) for k, v in weights.items()}
-        self.reward_weights.update(checked)
-        for k, v in checked.items():
-            self.env_consts[L.E_WEIGHTS + L.REWARD_WEIGHTS.index(k)] = v
-        self.env_consts[L.E_R_MAX] = best_step(self.reward_weights)
+        self.reward_weights.update(_checked_weights(weights))
+        self._write_weights(self.env_consts)
+
+    def _write_weights(self, ec: np.ndarray) -> None:
+        """The reward weights and the best step they allow into the env constants."""
+        ec[L.E_WEIGHTS:L.E_WEIGHTS + len(L.REWARD_WEIGHTS)] = [
+            self.reward_weights[k] for k in L.REWARD_WEIGHTS]
+        ec[L.E_R_MAX] = best_step(self.reward_weights)
 
     def _start_spread_of(self, key: str) -> float:
         """The start offset's half-width of `key` (START_RANGES) at start_spread 1 [SI]."""
@@ -212,9 +219,7 @@ class QuadCore:
         ec[L.E_OBS_POS], ec[L.E_OBS_VEL] = prof.obs_noise_pos, prof.obs_noise_vel
         ec[L.E_OBS_RATE] = prof.obs_noise_rate
         ec[L.E_NOISE], ec[L.E_DELAY] = prof.per_step_noise, prof.action_delay_steps
-        ec[L.E_WEIGHTS:L.E_WEIGHTS + len(L.REWARD_WEIGHTS)] = [
-            self.reward_weights[k] for k in L.REWARD_WEIGHTS]
-        ec[L.E_R_MAX] = best_step(self.reward_weights)
+        self._write_weights(ec)
         ec[L.E_MAX_POS_ERR] = self.max_pos_err or 0.0
         ec[L.E_ACT_HIST] = self.action_history
         ec[L.E_OBS_ACT_HIST] = self.obs_dim - self.privileged_dim - 4 * self.action_history

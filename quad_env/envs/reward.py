@@ -29,13 +29,16 @@ DEFAULT_WEIGHTS = dict(zip(L.REWARD_WEIGHTS, (W_POS, W_VEL, W_HEAD, W_ALIVE, W_R
 # it [s]. Over 2 s, the bonus gained by waiting (~1,300 per s) matches what a discount of 0.99
 # per 20 ms step takes from it, so a learner has no reason to land early.
 LANDING_RAMP_S = 2.0
-R_MAX = W_POS + W_VEL + W_HEAD + W_ALIVE  # best possible step (default weights)
 
 
 def best_step(weights: dict) -> float:
     """The best possible step reward with these weights (the landing bonus pays it per step)."""
     return (weights["position_weight"] + weights["velocity_weight"] + weights["heading_weight"]
             + weights["alive_weight"])
+
+
+R_MAX = best_step(DEFAULT_WEIGHTS)  # best possible step (default weights)
+
 # exp(-e / 0.05) = exp(-e / 0.25) ** 5: one exp for both position terms
 POS_FINE_POWER = round(SCALE_POS / SCALE_POS_FINE)
 assert abs(SCALE_POS / SCALE_POS_FINE - POS_FINE_POWER) < 1e-12
