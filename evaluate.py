@@ -21,6 +21,7 @@ from pathlib import Path
 
 import quad_env
 from quad_env.extras import require
+from quad_env.registration import unknown_id
 
 try:
     require("train", "evaluate.py", ("yaml", "tqdm"))
@@ -78,8 +79,8 @@ def parse(argv):
     if a.threads < 1:
         p.error(f"--threads must be >= 1, got {a.threads}")
     for env_id in a.env:
-        if env_id not in quad_env.ENVS:
-            p.error(f"unknown env {env_id!r}; expected some of {sorted(quad_env.ENVS)}")
+        if unknown_id(env_id):
+            p.error(unknown_id(env_id))
     for prof in a.profile:
         if prof not in PROFILES:
             p.error(f"unknown profile {prof!r}; expected some of {sorted(PROFILES)}")

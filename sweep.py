@@ -1,6 +1,6 @@
 """Seed and hyperparameter sweeps of train.py on Ray Tune, on this machine or a Ray cluster.
 
-    python sweep.py --algo ppo --env quad_env/Circle-v0 --seeds 0-4 \
+    python sweep.py --algo ppo --env quad_env/Circle-v1 --seeds 0-4 \
         --space configs/sweeps/ppo_circle.yaml --num-samples 8 --scheduler asha --out sweeps/circle
 
 Without --space: the config's own block over the seeds (a seed-robustness study). Search-space
@@ -33,7 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--algo", choices=cfg.ALGOS, required=True, help="algorithm")
-    p.add_argument("--env", required=True, help="env id, e.g. quad_env/Circle-v0")
+    p.add_argument("--env", required=True, help="env id, e.g. quad_env/Circle-v1")
     p.add_argument("--seeds", default="0", help="seeds: one, a range (0-4) or a list (0,3,7)")
     p.add_argument("--space", help="YAML search space over config keys (default: none, the "
                                    "config's block as it is)")

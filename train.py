@@ -1,6 +1,6 @@
 """Train an SB3 PPO or SAC policy on a quad_env task from the YAML configs.
 
-    python train.py --algo ppo --env quad_env/Hover-v0 [--seed N] [--n-timesteps N]
+    python train.py --algo ppo --env quad_env/Hover-v1 [--seed N] [--n-timesteps N]
         [--conf FILE] [--set key=value ...] [--run-dir DIR] [--resume RUN_DIR]
 
 Run folder layout: `agents/runs.py`. Ctrl-C, SIGTERM and SIGHUP save the model and statistics,
@@ -32,7 +32,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--algo", choices=cfg.ALGOS, help="algorithm (required unless --resume)")
-    p.add_argument("--env", help="env id, e.g. quad_env/Hover-v0 (required unless --resume)")
+    p.add_argument("--env", help="env id, e.g. quad_env/Hover-v1 (required unless --resume)")
     p.add_argument("--seed", type=int, default=0, help="seed of the run (env, policy, SB3)")
     p.add_argument("--n-timesteps", type=int,
                    help="total env steps (default: the config's n_timesteps)")

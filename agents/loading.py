@@ -1,6 +1,6 @@
 """Agents by name: the analytic baselines, the shipped policies, or a run folder / model file.
 
-Shipped policies live in `policies/<algo>/<env name>/` (e.g. `policies/ppo/Hover-v0/`), each a
+Shipped policies live in `policies/<algo>/<env name>/` (e.g. `policies/ppo/Hover-v1/`), each a
 run folder written by `train.py` (`agents.runs`).
 """
 
@@ -11,6 +11,7 @@ from pathlib import Path
 import gymnasium as gym
 
 import quad_env
+from quad_env.registration import unknown_id
 
 from .baselines import AGENTS
 from .learned import AgentLoadError, LearnedAgent
@@ -29,8 +30,8 @@ def shipped_policy(algo: str, env_id: str) -> Path:
 
 
 def check_env_id(env_id: str) -> None:
-    if env_id not in quad_env.ENVS:
-        raise ValueError(f"unknown env {env_id!r}; expected one of {sorted(quad_env.ENVS)}")
+    if unknown_id(env_id):
+        raise ValueError(unknown_id(env_id))
 
 
 def load_agent(spec: str, env_id: str, vehicle: str = "ae352"):

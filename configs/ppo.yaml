@@ -20,7 +20,7 @@ _base: &base
   env_kwargs: {profile: perturbed}   # train under the perturbations (domain randomisation)
   eval: {n_episodes: 16, profiles: [nominal, perturbed]}
 
-quad_env/Hover-v0:
+quad_env/Hover-v1:
   <<: *base
   # measured (seeds 0 and 2, 16 + 16 episodes): 100 % / 100 % from 0.5 M steps; lr 2e-3: seed 2
   # at 0.7 M; 1e-3: 0.8 to 1.0 M (docs/training.md)
@@ -30,7 +30,7 @@ quad_env/Hover-v0:
   eval: {freq: 200000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 200000
 
-quad_env/Circle-v0:
+quad_env/Circle-v1:
   <<: *base
   # measured (seed 1): 100 % / 100 % from 2.5 M steps at 2e-3 (5e-4: 10 M steps); 3e-3 (seed 0)
   # reached 100 % / 88 % at 2 M, then collapsed twice
@@ -46,7 +46,7 @@ quad_env/Circle-v0:
   eval: {freq: 500000, n_episodes: 32, profiles: [nominal, perturbed]}
   checkpoint_freq: 500000
 
-quad_env/Maneuver-v0:
+quad_env/Maneuver-v1:
   <<: *base
   # 2.5 M steps and a warm start of 1 M samples x 20 epochs took 27.6 min; the best evaluation
   # of that run came at 1.875 M steps, most of the time went to the warm start's regression

@@ -27,7 +27,7 @@ _warm: &warm
   target_entropy: -6.0
   ent_coef: auto_0.01
 
-quad_env/Hover-v0:
+quad_env/Hover-v1:
   <<: [*warm, *base]
   # from scratch, 8 vehicles, one gradient step per 4 transitions: 100 % / 100 % first at
   # 400,000 steps with the former heading reward (22 min); with the present one 0 % / 0 % at
@@ -42,7 +42,7 @@ quad_env/Hover-v0:
   eval: {freq: 10000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 10000
 
-quad_env/Circle-v0:
+quad_env/Circle-v1:
   <<: [*warm, *base]
   # from scratch (former reward): 100 % / 100 % first at 1.35 M steps, 50 min here; best of
   # 2.5 M at 2.1 M (97.5 min). Now a warm start from the feedback baseline over whole 65 s
@@ -59,7 +59,7 @@ quad_env/Circle-v0:
   eval: {freq: 10000, n_episodes: 16, profiles: [nominal, perturbed]}
   checkpoint_freq: 10000
 
-quad_env/Maneuver-v0:
+quad_env/Maneuver-v1:
   <<: [*warm, *base]
   # SAC did not improve on its warm start in any variant tried, here or on the Circle (above):
   # a fresh critic took the RMSE from 0.09 m to 3.9 m; critics fitted to the returns plus the

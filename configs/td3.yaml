@@ -2,7 +2,7 @@
 # no warm start, no demonstrations; after Learning to Fly (Eschmann et al. 2023): 64x64 tanh
 # networks, Adam at 1e-3, batch 256, exploration noise 0.1 from the first step, 15,000 steps
 # before the first update. What each setting measured: docs/training.md.
-quad_env/Hover-v0:
+quad_env/Hover-v1:
   policy: MlpPolicy
   n_envs: 16
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}

@@ -1,6 +1,7 @@
 """quad_env: Gymnasium environments for the AE352 quadrotor digital twin.
 
-Importing the package registers quad_env/Hover-v0, quad_env/Circle-v0 and quad_env/Maneuver-v0.
+Importing the package registers quad_env/Hover-v1, quad_env/Circle-v1 and quad_env/Maneuver-v1,
+and the former -v0 ids with their behaviour (`registration.FORMER`).
 """
 
 from .compilation import configure_cache

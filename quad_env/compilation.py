@@ -8,8 +8,11 @@ that ran it. Kernels over arrays the Python caller owns run without numba's refe
 (NRT): nothing in them allocates, and it cost the env step a third of its time.
 
 numba caches compiled code next to the sources (`__pycache__`) when that is writable, else in
-the user-wide cache (`~/.cache/numba`); an entry is valid for the same source file contents
-(a hash) and CPU. `configure_cache()` runs on `import quad_env`, before any kernel is defined:
+the user-wide cache (`~/.cache/numba`); numba holds an entry valid while the file of the
+function's own source keeps its time stamp and size, and on the same CPU. A kernel inlines
+helpers from other files (the reward, the tracking errors), so `configure_cache()`, which runs
+on `import quad_env` before any kernel is defined, also drops the package's cache when any of
+its sources changed (a digest of them all, `SOURCES_DIGEST_FILE`), and:
 
 - an installed package whose folder is read-only keeps working from the cache shipped in it:
   its entries are copied into the user-wide cache, where numba looks next;
@@ -22,6 +25,8 @@ process when the cache holds nothing for `dispatcher` (a fresh install, a new CP
 
 from __future__ import annotations
 
+import hashlib
+import os
 import shutil
 import sys
 import tempfile
@@ -47,6 +52,7 @@ def typed_inline(signature: str):
 
 
 PACKAGE = Path(__file__).resolve().parent
+SOURCES_DIGEST_FILE = "numba_sources.sha256"  # in the package's __pycache__
 COMPILE_SECONDS = "10 to 30 s"  # a cold start measured 13 to 14 s here (bench_cold_start.py)
 _announced: set[str] = set()
 
@@ -89,12 +95,39 @@ def _copy_into(root: Path, shipped: dict[Path, list[Path]]) -> None:
             return
 
 
+def sources_digest() -> str:
+    """sha256 over the package's Python sources (paths and contents)."""
+    h = hashlib.sha256()
+    for path in sorted(PACKAGE.rglob("*.py")):
+        h.update(str(path.relative_to(PACKAGE)).encode() + b"\0" + path.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def _drop_stale(folders: list[Path]) -> None:
+    """Delete the cache entries next to the sources when the sources' digest is not the one
+    they were compiled from (a kernel's entry would otherwise outlive an edit to a helper it
+    inlines from another file)."""
+    digest, marker = sources_digest(), PACKAGE / "__pycache__" / SOURCES_DIGEST_FILE
+    try:
+        if marker.read_text() == digest:
+            return
+    except OSError:
+        pass
+    for folder in folders:
+        for f in (folder / "__pycache__").glob("*.nb[ic]"):
+            f.unlink(missing_ok=True)
+    tmp = marker.with_name(f"{marker.name}.{os.getpid()}.tmp")
+    tmp.write_text(digest)
+    os.replace(tmp, marker)
+
+
 def configure_cache() -> None:
     """Pick a cache numba can write (see the module docstring); quiet when nothing is wrong."""
     if numba.config.CACHE_DIR:  # the user chose (NUMBA_CACHE_DIR)
         return
     folders = sorted({p.parent for p in PACKAGE.rglob("*.py")})
     if all(_writable(f / "__pycache__") for f in folders):
+        _drop_stale(folders)
         return
     shipped = _shipped()
     user = _user_wide_cache()

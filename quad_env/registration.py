@@ -6,21 +6,44 @@ import gymnasium as gym
 
 CONTROL_HZ = 50  # the default control rate the registered time limits assume
 
+VERSION = 1  # the ids' version: what `ENVS` names
 ENVS = {  # id -> (task, evaluation episode length [s])
-    "quad_env/Hover-v0": ("hover", 120.0),
-    "quad_env/Circle-v0": ("circle", 65.0),
-    "quad_env/Maneuver-v0": ("maneuver", 60.0),
+    f"quad_env/Hover-v{VERSION}": ("hover", 120.0),
+    f"quad_env/Circle-v{VERSION}": ("circle", 65.0),
+    f"quad_env/Maneuver-v{VERSION}": ("maneuver", 60.0),
 }
+# earlier versions, still registered with their behaviour: id -> the keyword arguments that
+# restore it (the env docstring's Version History)
+FORMER = {f"quad_env/{name}-v0": {"heading_reward": "cosine"}
+          for name in ("Hover", "Circle", "Maneuver")}
+
+
+def current(env_id: str) -> str:
+    """The current id of an id of any version (quad_env/Hover-v0 -> quad_env/Hover-v1)."""
+    return env_id.rsplit("-v", 1)[0] + f"-v{VERSION}"
+
+
+def unknown_id(env_id) -> str | None:
+    """Why `env_id` is not a current id (None where it is): a former version names its
+    successor."""
+    if env_id in ENVS:
+        return None
+    if env_id in FORMER:
+        return (f"{env_id!r} is a former version (gymnasium.make still makes it, with its old "
+                f"reward); this needs the current id {current(env_id)!r}")
+    return f"unknown env id {env_id!r}; expected one of {sorted(ENVS)}"
 
 
 def register_all() -> None:
     for env_id, (task, seconds) in ENVS.items():
-        if env_id in gym.registry:
-            continue
-        gym.register(
-            id=env_id,
-            entry_point="quad_env.envs.quad_env:QuadEnv",
-            vector_entry_point="quad_env.envs.quad_env:QuadVectorEnv",
-            max_episode_steps=int(round(seconds * CONTROL_HZ)),
-            kwargs={"task": task},
-        )
+        for version_id, kwargs in ((env_id, {}), *((k, v) for k, v in FORMER.items()
+                                                   if current(k) == env_id)):
+            if version_id in gym.registry:
+                continue
+            gym.register(
+                id=version_id,
+                entry_point="quad_env.envs.quad_env:QuadEnv",
+                vector_entry_point="quad_env.envs.quad_env:QuadVectorEnv",
+                max_episode_steps=int(round(seconds * CONTROL_HZ)),
+                kwargs={"task": task, **kwargs},
+            )

@@ -43,7 +43,7 @@ class Group:
 
 #: episodes per random profile when none are asked for: the Maneuver's landing rates lie close
 #: together (62 to 68 % over 100 episodes), and 10 episodes give a 95 % interval of +/- 25 %
-DEFAULT_EPISODES = {"quad_env/Maneuver-v0": 50}
+DEFAULT_EPISODES = {"quad_env/Maneuver-v1": 50}
 DEFAULT_EPISODES_OTHERS = 10
 
 

@@ -22,7 +22,7 @@ METRICS = ("success", "pos_rmse", "max_pos_err", "max_heading_err_deg", "touchdo
 
 def episode_row(agent: str, env_id: str, profile: str, vehicle: str, ep: dict) -> dict:
     """One CSV row from an episode summary (touchdown_speed None where it does not apply)."""
-    has_td = env_id.endswith("Maneuver-v0") and ep["has_touchdown"]
+    has_td = env_id.endswith("Maneuver-v1") and ep["has_touchdown"]
     return {"agent": agent, "env_id": env_id, "profile": profile, "vehicle": vehicle,
             "seed": ep["seed"], "success": bool(ep["is_success"]),
             "pos_rmse": ep["pos_rmse"], "max_pos_err": ep["max_pos_err"],

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import yaml
 
-import quad_env
+from quad_env.registration import unknown_id
 from agents.learned.activations import ACTIVATIONS
 
 ALGOS = ("ppo", "sac", "td3")
@@ -302,11 +302,10 @@ def load(algo: str, env_id: str, conf: str | Path | None = None,
     for key in data:
         if not isinstance(key, str):
             raise ConfigError(f"{path}: top-level key {key!r} must be a string")
-        if not key.startswith("_") and key not in quad_env.ENVS:
-            raise ConfigError(f"{path}: unknown env id {key!r}; expected one of "
-                              f"{sorted(quad_env.ENVS)} (or a '_'-prefixed anchor block)")
-    if env_id not in quad_env.ENVS:
-        raise ConfigError(f"unknown env id {env_id!r}; expected one of {sorted(quad_env.ENVS)}")
+        if not key.startswith("_") and unknown_id(key):
+            raise ConfigError(f"{path}: {unknown_id(key)} (or a '_'-prefixed anchor block)")
+    if unknown_id(env_id):
+        raise ConfigError(unknown_id(env_id))
     if env_id not in data:
         raise ConfigError(f"{path}: no block for {env_id!r}; it has "
                           f"{sorted(k for k in data if not k.startswith('_'))}")

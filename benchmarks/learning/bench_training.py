@@ -34,6 +34,7 @@ import numpy as np
 from agents.evaluation.episodes import run_episodes
 from agents.learned import LearnedAgent
 from agents.loading import load_agent
+from quad_env.registration import VERSION
 
 ROOT = Path(__file__).resolve().parents[2]
 CURVES = ROOT / "docs" / "training_runs"
@@ -47,11 +48,13 @@ TARGETS = {("ppo", "Hover"): (0.75, 0.95, 0.95), ("ppo", "Circle"): (4, 0.95, 0.
 
 
 def run_folder(algo: str, task: str, seed: int, runs: Path) -> Path:
-    return POLICY_DIR / algo / f"{task}-v0" if seed == 0 else runs / f"{algo}_{task}_s{seed}"
+    if seed == 0:
+        return POLICY_DIR / algo / f"{task}-v{VERSION}"
+    return runs / f"{algo}_{task}_s{seed}"
 
 
 def train(algo: str, task: str, seed: int, folder: Path) -> None:
-    cmd = [sys.executable, "train.py", "--algo", algo, "--env", f"quad_env/{task}-v0",
+    cmd = [sys.executable, "train.py", "--algo", algo, "--env", f"quad_env/{task}-v{VERSION}",
            "--seed", str(seed), "--run-dir", os.path.relpath(folder, ROOT), "--no-progress"]
     print(f"training: {' '.join(cmd[1:])}", file=sys.stderr, flush=True)
     subprocess.run(cmd, cwd=ROOT, check=True, stdout=sys.stderr,  # the tables stay on stdout
@@ -84,7 +87,7 @@ def main() -> None:
     summary = {}
     for algo in a.algos:
         for task in a.tasks:
-            env_id = f"quad_env/{task}-v0"
+            env_id = f"quad_env/{task}-v{VERSION}"
             n = a.episodes * (2 if task == "Maneuver" else 1)
             if task not in feedback:
                 feedback[task] = rates(load_agent("feedback", env_id), env_id, n, a.seed)

@@ -26,6 +26,7 @@ import yaml  # noqa: E402
 
 from agents.evaluation.episodes import run_episodes  # noqa: E402
 from agents.loading import load_agent  # noqa: E402
+from quad_env.registration import VERSION  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
 ALGOS = ("ppo", "sac")
@@ -57,7 +58,7 @@ def feedback_level(task: str, ev: dict) -> dict:
 
 @functools.cache  # each figure asks again for the same episodes
 def _feedback_level(task: str, n_episodes: int, profiles: tuple[str, ...]) -> dict:
-    env_id = f"quad_env/{task}-v0"
+    env_id = f"quad_env/{task}-v{VERSION}"
     agent = load_agent("feedback", env_id)
     out = {}
     for prof in profiles:
@@ -103,7 +104,7 @@ def plot_task(task: str, runs: dict, out: Path) -> Path:
                 handles.append(h)
                 labels.append(lab)
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False)
-    fig.suptitle(f"{task}-v0: train.py's evaluations during training (RL env steps; "
+    fig.suptitle(f"{task}-v{VERSION}: train.py's evaluations during training (RL env steps; "
                  f"wall-clock includes a warm start)", fontsize=11)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     path = out / f"training_{task}.png"
@@ -131,7 +132,7 @@ def plot_variant(algo: str, task: str, runs: dict, out: Path) -> Path:
         ax.grid(alpha=0.3)
     ax_s.set_ylim(-5, 105)
     ax_s.legend(fontsize=8)
-    fig.suptitle(f"{task}-v0, {algo}", fontsize=10)
+    fig.suptitle(f"{task}-v{VERSION}, {algo}", fontsize=10)
     fig.tight_layout()
     path = out / f"training_{task}_{algo}.png"
     fig.savefig(path, dpi=80)
@@ -153,7 +154,7 @@ def plot_summary(runs: dict, out: Path) -> Path:
                         color=colour, alpha=0.8, label=algo.upper() if i == 0 else None)
         if level:
             ax.axhline(100 * level["perturbed"][0], color="k", ls="--", lw=1, label="feedback")
-        ax.set_title(f"{task}-v0", fontsize=10)
+        ax.set_title(f"{task}-v{VERSION}", fontsize=10)
         ax.set_xlabel("wall-clock [min]")
         ax.set_ylim(-5, 105)
         ax.grid(alpha=0.3)

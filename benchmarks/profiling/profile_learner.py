@@ -1,7 +1,7 @@
 """Where a training run's seconds go: rollout (env step, policy forward, the rest of SB3's
 loop), GAE, minibatch passes (forward, backward, optimizer), replay sampling, evaluation.
 
-Usage: python benchmarks/profiling/profile_learner.py --algo ppo --env quad_env/Hover-v0 [--steps N]
+Usage: python benchmarks/profiling/profile_learner.py --algo ppo --env quad_env/Hover-v1 [--steps N]
            [--set key=value ...]
 
 It builds the run exactly as train.py does (configs/<algo>.yaml, the same env stack and
@@ -46,7 +46,7 @@ def timed(obj, name: str, label: str) -> None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--algo", choices=cfg.ALGOS, default="ppo")
-    ap.add_argument("--env", default="quad_env/Hover-v0")
+    ap.add_argument("--env", default="quad_env/Hover-v1")
     ap.add_argument("--steps", type=int, default=None, help="env steps (default: the config's)")
     ap.add_argument("--set", nargs="*", default=[], metavar="KEY=VALUE")
     a = ap.parse_args()

@@ -5,7 +5,7 @@ Usage: python benchmarks/speed/bench_cold_start.py [--runs 2] [--num-envs 4096]
 Each run is a fresh Python process. Cold: numba's cache is an empty temporary folder
 (NUMBA_CACHE_DIR), as on a user's first import after installing; warm: the same folder again,
 filled by the cold run. Printed: seconds from the process start to `import quad_env`, to
-`gymnasium.make("quad_env/Hover-v0")`, to its reset and first step, and then to the first step
+`gymnasium.make("quad_env/Hover-v1")`, to its reset and first step, and then to the first step
 of a native vector env of --num-envs vehicles (its own reset included).
 """
 
@@ -27,14 +27,14 @@ import numpy as np
 import gymnasium as gym
 import quad_env
 marks["import"] = time.time() - t0
-env = gym.make("quad_env/Hover-v0")
+env = gym.make("quad_env/Hover-v1")
 marks["make"] = time.time() - t0
 env.reset(seed=0)
 marks["reset"] = time.time() - t0
 env.step(np.zeros(4, np.float32))
 marks["first step"] = time.time() - t0
 n = int(sys.argv[2])
-venv = gym.make_vec("quad_env/Hover-v0", num_envs=n, vectorization_mode="vector_entry_point")
+venv = gym.make_vec("quad_env/Hover-v1", num_envs=n, vectorization_mode="vector_entry_point")
 venv.reset(seed=0)
 venv.step(np.zeros((n, 4), np.float32))
 marks["first vector step"] = time.time() - t0

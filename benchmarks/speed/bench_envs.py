@@ -1,7 +1,7 @@
 """Environment throughput: gymnasium.make (default wrappers), the native vector env (obs, reward,
 autoreset included) and the SB3 adapter.
 
-Usage: python benchmarks/speed/bench_envs.py [--env quad_env/Hover-v0] [--steps 20000]
+Usage: python benchmarks/speed/bench_envs.py [--env quad_env/Hover-v1] [--steps 20000]
        [--profile nominal] [--sizes 1 64 1024 4096]
 Prints a Markdown table of what this machine measured. Actions (Hover, from its start):
 - jitter: the hover command plus fresh uniform noise of +/-0.05 every step (cycled from 64
@@ -95,7 +95,7 @@ def bench_vector(env_id, n, total, profile, sb3=False, mode="jitter", autoreset=
 
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--env", default="quad_env/Hover-v0", help="environment id")
+    ap.add_argument("--env", default="quad_env/Hover-v1", help="environment id")
     ap.add_argument("--steps", type=int, default=20_000, help="env-steps per measurement")
     ap.add_argument("--sizes", type=int, nargs="+", default=[1, 64, 1024, 4096])
     ap.add_argument("--profile", default="nominal", choices=sorted(PROFILES))

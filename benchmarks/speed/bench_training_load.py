@@ -1,7 +1,7 @@
 """Training throughput on a busy machine: PPO through the SB3 adapter, idle and with another
 process taking about one core (the load of `bench_contention.py`).
 
-Usage: python benchmarks/speed/bench_training_load.py [--env quad_env/Hover-v0] [--updates 6]
+Usage: python benchmarks/speed/bench_training_load.py [--env quad_env/Hover-v1] [--updates 6]
 
 The PPO block of `configs/ppo.yaml` for the env (its n_envs, n_steps, batch size, epochs,
 network, VecNormalize; the perturbed training profile), torch on one thread as train.py sets
@@ -50,7 +50,7 @@ def make_model(env_id: str):
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--env", default="quad_env/Hover-v0")
+    ap.add_argument("--env", default="quad_env/Hover-v1")
     ap.add_argument("--updates", type=int, default=6, help="PPO updates per measurement")
     ap.add_argument("--rounds", type=int, default=2, help="measurements idle and under load")
     args = ap.parse_args(argv)

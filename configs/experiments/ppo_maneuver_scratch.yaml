@@ -3,8 +3,8 @@
 # start times: each 15 s episode starts at a random time of the 37 s reference (on the ground,
 # in the air, on the descent), so landings are practised from the first update, not only after
 # a learner has found the takeoff and both legs. No memory (16 frames run 5x slower).
-#   python train.py --algo ppo --env quad_env/Maneuver-v0 --conf configs/experiments/ppo_maneuver_scratch.yaml
-quad_env/Maneuver-v0:
+#   python train.py --algo ppo --env quad_env/Maneuver-v1 --conf configs/experiments/ppo_maneuver_scratch.yaml
+quad_env/Maneuver-v1:
   policy: MlpPolicy
   n_envs: 64
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}

@@ -1,5 +1,5 @@
-# A search space over the keys of the configs/ppo.yaml block for quad_env/Circle-v0
-# (format: agents/training/sweep.py). python sweep.py --algo ppo --env quad_env/Circle-v0 --seeds 0-4 \
+# A search space over the keys of the configs/ppo.yaml block for quad_env/Circle-v1
+# (format: agents/training/sweep.py). python sweep.py --algo ppo --env quad_env/Circle-v1 --seeds 0-4 \
 #   --space configs/sweeps/ppo_circle.yaml --num-samples 8 --scheduler asha --out sweeps/circle
 learning_rate: {loguniform: [1.0e-4, 2.0e-3]}
 n_steps: {choice: [64, 128, 256]}

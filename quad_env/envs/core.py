@@ -21,7 +21,7 @@ from . import kernels
 from . import layout as L
 from .observation import ERR_AVG_TAU, obs_low
 from .profiles import Profile, resolve
-from .reward import DEFAULT_WEIGHTS, R_MAX, best_step  # R_MAX: best step, default weights
+from .reward import DEFAULT_WEIGHTS, HEADING_REWARDS, R_MAX, best_step  # R_MAX: default weights
 
 __all__ = ["QuadCore", "R_MAX", "REWARD_KEYS", "SUMMARY_KEYS", "INFO_KEYS"]
 REWARD_KEYS, SUMMARY_KEYS, INFO_KEYS = L.REWARD_KEYS, L.SUMMARY_KEYS, L.INFO_KEYS
@@ -34,7 +34,7 @@ MAX_ACTION_HISTORY = 256
 OBSERVATION_OPTIONS = ("action_history", "privileged_obs")
 # ... and those that only shape training episodes: their starts, ends and reward
 TRAINING_OPTIONS = ("start_spread", "random_start_time", "start_ranges", "guided_start_fraction",
-                    "max_pos_err", *L.REWARD_WEIGHTS)
+                    "max_pos_err", "heading_reward", *L.REWARD_WEIGHTS)
 # start_ranges keys -> (the task's attribute it replaces, the factor into SI, the largest value)
 START_RANGES = {"pos_m": ("start_pos_spread", 1.0, 5.0),
                 "vel_mps": ("start_vel_spread", 1.0, 10.0),
@@ -92,6 +92,7 @@ class QuadCore:
                  rate_weight: float = DEFAULT_WEIGHTS["rate_weight"],
                  effort_weight: float = DEFAULT_WEIGHTS["effort_weight"],
                  crash_penalty: float = DEFAULT_WEIGHTS["crash_penalty"],
+                 heading_reward: str = HEADING_REWARDS[0],
                  num_threads: int | None = None):
         if isinstance(task, str):
             if task not in TASKS:
@@ -125,6 +126,10 @@ class QuadCore:
                                               alive_weight, rate_weight, effort_weight,
                                               crash_penalty), strict=True))
         self.reward_weights = _checked_weights(weights)
+        if heading_reward not in HEADING_REWARDS:
+            raise ValueError(f"heading_reward must be one of {list(HEADING_REWARDS)}, got "
+                             f"{heading_reward!r}")
+        self.heading_reward = heading_reward
         span = task.reference.start_span if random_start_time else 0.0
         self._check_fits(span, control_hz, profile)
         self.w_hover = self.params.hover_rotor_speed
@@ -220,6 +225,7 @@ class QuadCore:
         ec[L.E_OBS_RATE] = prof.obs_noise_rate
         ec[L.E_NOISE], ec[L.E_DELAY] = prof.per_step_noise, prof.action_delay_steps
         self._write_weights(ec)
+        ec[L.E_HEAD_COSINE] = self.heading_reward == "cosine"
         ec[L.E_MAX_POS_ERR] = self.max_pos_err or 0.0
         ec[L.E_ACT_HIST] = self.action_history
         ec[L.E_OBS_ACT_HIST] = self.obs_dim - self.privileged_dim - 4 * self.action_history

@@ -63,7 +63,8 @@ ENV_DOC = """
     reward = position + velocity + heading + alive + rates + effort + terminal, each in
     `info["reward_<name>"]`:
     position = (exp(-|e_p| / 0.25 m) + exp(-|e_p| / 0.05 m)) / 2, velocity = 0.3 exp(-|e_v| / 0.5 m/s),
-    heading = 0.2 exp(-|e_yaw| / 0.07 rad) + 0.1 (1 + cos e_yaw), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
+    heading = 0.2 exp(-|e_yaw| / 0.07 rad) + 0.2 (1 - |e_yaw| / pi) (e_yaw in [-pi, pi]; v0 and
+    `heading_reward="cosine"`: + 0.1 (1 + cos e_yaw), which has no gradient at 180 deg), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
     effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash;
     Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 37 s) to 60 s), q =
     exp(-max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2), ramp = clip(1 - (37 s - t) / 2 s, 0, 1):
@@ -122,6 +123,7 @@ ENV_DOC = """
     | action_history | 0 | append the last k actions to the observation |
     | privileged_obs | False | append the privileged block (for critics) |
     | position_weight ... crash_penalty | see Rewards | the reward's weights |
+    | heading_reward | "linear" | the broad heading term: "linear" (v1) or "cosine" (v0) |
     | render_mode | None | "rgb_array" (frames, `quad_env.envs.rendering`) or "human" (live rerun viewer) |
     | render_size | (640, 480) | frame width and height [pixels] |
 
@@ -132,6 +134,12 @@ ENV_DOC = """
     same seed gives the same bits on every path (fresh or cached compile, any N or thread count).
 
     ## Version History
+    - v1: the heading reward's broad term is 0.2 (1 - |e_yaw| / pi), linear in the yaw error,
+      instead of 0.1 (1 + cos e_yaw): its gradient is the same at every error, where the
+      cosine's vanishes at 180 deg (a PPO Circle policy flew the lap nose-backwards there).
+      Equal at e_yaw = 0 and 180 deg. The -v0 ids stay registered with their reward
+      (`heading_reward="cosine"`); the scripts (train, evaluate, sweep) take -v1 ids only and
+      name the -v1 id when given a -v0 one.
     - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):
       - the Maneuver's landing bonus counts from the reference's touchdown and fades out for
         earlier touchdowns; its quality is exp(-max(v_td - v_ok, 0) / v_max) exp(-d_pad / 0.2)

@@ -17,8 +17,10 @@ from . import layout as L
 W_POS, SCALE_POS, SCALE_POS_FINE = 1.0, 0.25, 0.05
 W_VEL, SCALE_VEL = 0.3, 0.5  # exp(-|e_v| / 0.5 m/s)
 # heading: half peaked at the tolerances' scale (4 deg: holding heading pays as precision of
-# position does), half (1 + cos) / 2 (a gradient from any error)
+# position does), half broad: 1 - |e| / pi (v1: the same gradient at every error) or
+# (1 + cos e) / 2 (v0: no gradient at 180 deg, where PPO Circle seed 2 flew nose-backwards)
 W_HEAD, SCALE_YAW = 0.4, 0.07
+HEADING_REWARDS = ("linear", "cosine")  # the broad heading term's shapes, v1's first
 W_ALIVE = 0.2
 W_RATE, RATE_CAP = 0.02, 0.05  # -min(0.02 |omega|^2, 0.05)
 W_EFFORT, EFFORT_CAP = 0.05, 0.05  # -min(0.05 mean(a_dev^2), 0.05)
@@ -57,12 +59,16 @@ def _pow_int(x, n):
 def flight_terms(err, ev, cos_yaw_err, yaw_err, om2, effort, ec):
     """The six terms of a step in flight (position, velocity, heading, alive, rates, effort)
     from the position and velocity error norms [m, m/s], the yaw error (its cosine and angle
-    [rad]), |omega|^2 [rad^2/s^2], the mean squared action deviation, and the weights in the
-    env constants `ec`."""
+    [rad] in [-pi, pi]), |omega|^2 [rad^2/s^2], the mean squared action deviation, and the
+    weights and the heading term's shape (`layout.E_HEAD_COSINE`) in the env constants `ec`."""
     broad = math.exp(-err / SCALE_POS)
     r0 = ec[L.RW_POS] * 0.5 * (broad + _pow_int(broad, POS_FINE_POWER))  # with the fine term
     r1 = ec[L.RW_VEL] * math.exp(-ev / SCALE_VEL)
-    r2 = ec[L.RW_HEAD] * (0.5 * math.exp(-abs(yaw_err) / SCALE_YAW) + 0.25 * (1.0 + cos_yaw_err))
+    if ec[L.E_HEAD_COSINE] > 0:
+        broad_yaw = 0.5 * (1.0 + cos_yaw_err)
+    else:
+        broad_yaw = 1.0 - abs(yaw_err) / math.pi
+    r2 = ec[L.RW_HEAD] * 0.5 * (math.exp(-abs(yaw_err) / SCALE_YAW) + broad_yaw)
     r3 = ec[L.RW_ALIVE]
     r4 = -min(ec[L.RW_RATE] * om2, RATE_CAP)
     r5 = -min(ec[L.RW_EFFORT] * effort, EFFORT_CAP)

@@ -56,7 +56,7 @@ def main(out, kills, seed):
     # one whole run first, so that every child starts with the lazy imports and compiled
     # kernels loaded (a first run in a process takes ~2.5 s to its first checkpoint, then 0.4 s)
     with open(os.devnull, "w") as quiet, contextlib.redirect_stdout(quiet):
-        train.main(["--algo", "ppo", "--env", "quad_env/Hover-v0", "--n-timesteps", "256",
+        train.main(["--algo", "ppo", "--env", "quad_env/Hover-v1", "--n-timesteps", "256",
                     "--run-dir", str(logs / "warm"), "--no-progress", "--set", *TINY])
     for k in range(kills):
         run = out / f"run{k:02d}"
@@ -64,7 +64,7 @@ def main(out, kills, seed):
         # they train, evaluate and checkpoint (an update and its checkpoint: ~0.1 s)
         early = k % 5 == 4
         delay = rng.uniform(0.0, 0.5)
-        pid = in_child(["--algo", "ppo", "--env", "quad_env/Hover-v0", "--seed", str(k),
+        pid = in_child(["--algo", "ppo", "--env", "quad_env/Hover-v1", "--seed", str(k),
                         "--n-timesteps", "10000000", "--run-dir", str(run), "--no-progress",
                         "--set", *TINY], logs / f"train{k}.txt")
         deadline = time.time() + 120

@@ -13,7 +13,7 @@ from quad_env import dynamics, vehicles
 from quad_env.rotations import rotmat_to_quat
 from quad_env.tasks.reference import Circle, RefSample, SetPoint
 
-IDS = ["quad_env/Hover-v0", "quad_env/Circle-v0", "quad_env/Maneuver-v0"]
+IDS = ["quad_env/Hover-v1", "quad_env/Circle-v1", "quad_env/Maneuver-v1"]
 
 
 def agent(kind, vehicle="ae352"):
@@ -97,7 +97,7 @@ def test_feedforward_alone_meets_every_nominal_task(env_id):
     ep = res.episodes[0]
     assert ep["is_success"], ep
     assert ep["max_pos_err"] < 0.01
-    if env_id.endswith("Maneuver-v0"):
+    if env_id.endswith("Maneuver-v1"):
         assert ep["has_touchdown"] and ep["touchdown_speed_final"] <= 0.01
 
 

@@ -53,7 +53,7 @@ def wait_for(predicate, timeout=120.0):
 
 
 def training(run, steps="10000000", *extra, file_limit=None):
-    return script("train.py", "--algo", "ppo", "--env", "quad_env/Hover-v0", "--n-timesteps",
+    return script("train.py", "--algo", "ppo", "--env", "quad_env/Hover-v1", "--n-timesteps",
                   steps, "--run-dir", str(run), "--set", *TINY, *extra, file_limit=file_limit)
 
 
@@ -70,7 +70,7 @@ def test_sigterm_saves_marks_and_says_how_to_resume_as_ctrl_c_does(tmp_path):
     meta = json.loads((run / "meta.json").read_text())
     assert meta["status"] == "interrupted" and meta["reason"] == signal.Signals(sig).name
     assert 0 < meta["timesteps"] < 10_000_000  # saved at the signal, not at a checkpoint
-    agent = LearnedAgent.load(run, "quad_env/Hover-v0", prefer_best=False)
+    agent = LearnedAgent.load(run, "quad_env/Hover-v1", prefer_best=False)
     assert agent.model.num_timesteps == meta["timesteps"]
 
 
@@ -95,7 +95,7 @@ def test_a_folder_in_use_is_refused_naming_its_process_and_a_dead_ones_lock_bloc
     a = training(run, "10000000", "eval.n_episodes=0", "checkpoint_freq=2048")
     assert wait_for(lambda: (run / runs.MODEL).is_file())
     for args in (["--resume", str(run)],
-                 ["--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(run)]):
+                 ["--algo", "ppo", "--env", "quad_env/Hover-v1", "--run-dir", str(run)]):
         r = subprocess.run([sys.executable, str(ROOT / "train.py"), *args], cwd=ROOT, env=ENV,
                            capture_output=True, text=True, timeout=120)
         assert r.returncode == 2 and "in use" in r.stderr and str(a.pid) in r.stderr, r.stderr
@@ -126,7 +126,7 @@ def test_two_evaluations_into_one_folder_refuse_the_second(tmp_path):
     out = tmp_path / "ev"
     with runs.owned(out, "evaluation output"):  # as a running evaluate.py holds it
         r = subprocess.run([sys.executable, str(ROOT / "evaluate.py"), "--no-progress",
-                            "--agent", "feedforward", "--env", "quad_env/Hover-v0",
+                            "--agent", "feedforward", "--env", "quad_env/Hover-v1",
                             "--profile", "nominal", "--record", "none", "--out", str(out)],
                            cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "in use" in r.stderr and str(os.getpid()) in r.stderr
@@ -169,7 +169,7 @@ def test_a_full_disk_during_recording_fails_within_seconds_naming_the_file(full_
     full_disk.leave(1_000_000)
     out = full_disk.path / "ev"
     t0 = time.time()
-    proc = script("evaluate.py", "--agent", "feedback", "--env", "quad_env/Hover-v0",
+    proc = script("evaluate.py", "--agent", "feedback", "--env", "quad_env/Hover-v1",
                   "--profile", "nominal", "--record", "all", "--no-plots", "--out", str(out),
                   file_limit=full_disk.file_limit)
     _, err = proc.communicate(timeout=120)
@@ -195,7 +195,7 @@ def test_a_full_disk_during_a_checkpoint_keeps_the_last_one_and_exits_1(full_dis
     assert "Traceback" not in err and len(err.strip().splitlines()) == 1  # said once
     if full_disk.real:
         assert "keeps its last checkpoint" in err and 'still says "status": "running"' in err
-        LearnedAgent.load(run, "quad_env/Hover-v0", prefer_best=False)  # the last one, whole
+        LearnedAgent.load(run, "quad_env/Hover-v1", prefer_best=False)  # the last one, whole
     else:
         meta = json.loads((run / "meta.json").read_text())
         assert meta["status"] == "failed" and "model.zip" in meta["reason"]
@@ -236,16 +236,16 @@ def check_killed_folder(run):
         rows = list(csv.reader(open(run / runs.EVALUATIONS)))
         assert len({len(r) for r in rows}) == 1  # no half row
     if (run / runs.MODEL).exists():
-        LearnedAgent.load(run, "quad_env/Hover-v0", prefer_best=False)
+        LearnedAgent.load(run, "quad_env/Hover-v1", prefer_best=False)
     if (run / runs.BEST / runs.MODEL).exists():
-        LearnedAgent.load(run, "quad_env/Hover-v0")
+        LearnedAgent.load(run, "quad_env/Hover-v1")
 
 
 def test_record_all_warns_before_it_starts_when_the_disk_has_less_than_its_estimate(
         tmp_path, monkeypatch, capsys):
     from agents.evaluation import main_job
 
-    groups, _ = main_job.make_groups(["feedforward"], ["quad_env/Hover-v0"], ["perturbed"], 2,
+    groups, _ = main_job.make_groups(["feedforward"], ["quad_env/Hover-v1"], ["perturbed"], 2,
                                      "ae352")
     job = main_job.MainJob(groups, tmp_path, seed=0, vehicle="ae352", record="all",
                            plots=False, progress=False, argv=[])

@@ -17,7 +17,7 @@ from agents.loading import POLICY_DIR
 from quad_env.envs.recording import RerunRecorder, write_rrd
 
 ROOT = Path(__file__).resolve().parents[2]
-IDS = ["quad_env/Hover-v0", "quad_env/Circle-v0", "quad_env/Maneuver-v0"]
+IDS = ["quad_env/Hover-v1", "quad_env/Circle-v1", "quad_env/Maneuver-v1"]
 
 
 def evaluate(*args, timeout=600):
@@ -61,7 +61,7 @@ def column(chunks, name):
     return np.array(steps)[order], [vals[i] for i in order]
 
 
-SHIPPED_PPO = (POLICY_DIR / "ppo" / "Hover-v0" / "config.yaml").is_file()
+SHIPPED_PPO = (POLICY_DIR / "ppo" / "Hover-v1" / "config.yaml").is_file()
 
 
 @pytest.mark.long
@@ -98,10 +98,10 @@ def test_evaluate_writes_everything_and_agrees_with_direct_rollouts(tmp_path):
         for key, direct in (("pos_rmse", info["pos_rmse"]), ("max_pos_err", info["max_pos_err"]),
                             ("energy_wh", info["energy_wh"]), ("return", ret)):
             assert ep[key] == pytest.approx(direct, rel=1e-6, abs=1e-9), (ep["agent"], key)
-        if ep["env_id"].endswith("Maneuver-v0") and info["has_touchdown"]:
+        if ep["env_id"].endswith("Maneuver-v1") and info["has_touchdown"]:
             assert ep["touchdown_speed"] == pytest.approx(info["touchdown_speed_final"])
         else:
-            assert ep["touchdown_speed"] is None or ep["env_id"].endswith("Maneuver-v0")
+            assert ep["touchdown_speed"] is None or ep["env_id"].endswith("Maneuver-v1")
 
 
 def test_evaluate_errors_are_clear(tmp_path):
@@ -119,9 +119,9 @@ def test_evaluate_errors_are_clear(tmp_path):
 
 @pytest.mark.skipif(not SHIPPED_PPO, reason="no shipped PPO hover policy")
 def test_a_model_for_another_env_is_refused():
-    r = evaluate("--agent", str(POLICY_DIR / "ppo" / "Hover-v0"), "--env", IDS[2],
+    r = evaluate("--agent", str(POLICY_DIR / "ppo" / "Hover-v1"), "--env", IDS[2],
                  "--episodes", "1")
-    assert r.returncode == 2 and "trained for 'quad_env/Hover-v0'" in r.stderr
+    assert r.returncode == 2 and "trained for 'quad_env/Hover-v1'" in r.stderr
 
 
 def test_recording_reads_back_with_the_episode_log(tmp_path):
@@ -262,7 +262,7 @@ def test_the_success_interval_is_wilsons_and_the_table_shows_it_where_episodes_v
     assert lo < 0.68 < hi and hi - lo < wilson_interval(7, 10)[1] - wilson_interval(7, 10)[0]
     with pytest.raises(ValueError, match="n must be >= 1"):
         wilson_interval(0, 0)
-    row = {"agent": "a", "env_id": "quad_env/Hover-v0", "pos_rmse": 0.1, "max_pos_err": 0.2,
+    row = {"agent": "a", "env_id": "quad_env/Hover-v1", "pos_rmse": 0.1, "max_pos_err": 0.2,
            "max_heading_err_deg": 1.0, "touchdown_speed": None, "energy_wh": 1.0,
            "battery_fraction": 0.1, "return": 1.0, "steps": 10}
     rows = ([dict(row, profile="perturbed", success=k < 8) for k in range(10)]
@@ -275,10 +275,10 @@ def test_the_success_interval_is_wilsons_and_the_table_shows_it_where_episodes_v
 def test_the_main_job_runs_50_perturbed_maneuver_episodes_unless_told_otherwise():
     from agents.evaluation.main_job import make_groups
 
-    groups, _ = make_groups(["feedforward"], ["quad_env/Maneuver-v0", "quad_env/Hover-v0"],
+    groups, _ = make_groups(["feedforward"], ["quad_env/Maneuver-v1", "quad_env/Hover-v1"],
                             ["nominal", "perturbed"], None, "ae352")
     assert [(g.env_id, g.profile, g.episodes) for g in groups] == [
-        ("quad_env/Maneuver-v0", "nominal", 1), ("quad_env/Maneuver-v0", "perturbed", 50),
-        ("quad_env/Hover-v0", "nominal", 1), ("quad_env/Hover-v0", "perturbed", 10)]
-    groups, _ = make_groups(["feedforward"], ["quad_env/Maneuver-v0"], ["perturbed"], 3, "ae352")
+        ("quad_env/Maneuver-v1", "nominal", 1), ("quad_env/Maneuver-v1", "perturbed", 50),
+        ("quad_env/Hover-v1", "nominal", 1), ("quad_env/Hover-v1", "perturbed", 10)]
+    groups, _ = make_groups(["feedforward"], ["quad_env/Maneuver-v1"], ["perturbed"], 3, "ae352")
     assert groups[0].episodes == 3

@@ -44,7 +44,7 @@ def test_a_policy_sees_the_same_history_in_evaluation_as_in_training():
     """LearnedAgent (evaluation) and VecHistory (training) stack the same seeded episodes
     identically, noise included; across an autoreset the terminal observation is the old
     episode's last stack and the new episode starts from its own first observation."""
-    k, steps, env_id = 3, 12, "quad_env/Hover-v0"
+    k, steps, env_id = 3, 12, "quad_env/Hover-v1"
     rec = Recorder()
     run_episodes(LearnedAgent(rec, frame_stack=k), env_id, 2, profile="perturbed", seed=5,
                  max_episode_steps=steps)

@@ -12,7 +12,7 @@ from agents.learned.activations import ACTIVATIONS
 
 
 def models(activation):
-    env = gym.make("quad_env/Circle-v0")
+    env = gym.make("quad_env/Circle-v1")
     act = getattr(torch.nn, ACTIVATIONS[activation][0])
     ppo = PPO("MlpPolicy", env, device="cpu", seed=1,
               policy_kwargs={"net_arch": {"pi": [32, 16], "vf": [8]}, "activation_fn": act})
@@ -73,7 +73,7 @@ def test_numpy_actor_equals_sb3_predict_for_td3_and_the_asymmetric_policies():
 
     from agents.learned.policies import AsymmetricSACPolicy, AsymmetricTD3Policy
 
-    env = gym.make("quad_env/Hover-v0", privileged_obs=True, action_history=2)
+    env = gym.make("quad_env/Hover-v1", privileged_obs=True, action_history=2)
     dim = env.observation_space.shape[0] - env.unwrapped.privileged_dim
     assert dim == 30 + 8
     kw = {"net_arch": [32, 16]}

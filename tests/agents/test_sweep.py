@@ -44,7 +44,7 @@ def test_a_search_space_of_every_kind_parses(tmp_path):
     space = {"learning_rate": {"loguniform": [1e-4, 1e-3]}, "gamma": {"uniform": [0.98, 0.99]},
              "n_steps": {"choice": [64, 128]}, "n_epochs": {"grid": [3, 5]},
              "batch_size": {"randint": [64, 256]}, "policy_kwargs.log_std_init": -1.5}
-    assert load_space(write(tmp_path, space), "ppo", "quad_env/Hover-v0") == space
+    assert load_space(write(tmp_path, space), "ppo", "quad_env/Hover-v1") == space
     assert nest({"policy_kwargs.log_std_init": -1.5, "gamma": 0.9}) == {
         "policy_kwargs": {"log_std_init": -1.5}, "gamma": 0.9}
     from agents.training.sweep import to_tune
@@ -65,7 +65,7 @@ def test_a_search_space_of_every_kind_parses(tmp_path):
 ])
 def test_a_bad_search_space_names_the_key(tmp_path, space, match):
     with pytest.raises(SweepError, match=match):
-        load_space(write(tmp_path, space), "ppo", "quad_env/Hover-v0")
+        load_space(write(tmp_path, space), "ppo", "quad_env/Hover-v1")
 
 
 def sweep(*args, timeout=600):
@@ -75,12 +75,12 @@ def sweep(*args, timeout=600):
 
 
 def test_bad_flags_fail_before_ray_starts(tmp_path):
-    r = sweep("--algo", "ppo", "--env", "quad_env/Hover-v0", "--seeds", "x", "--out",
+    r = sweep("--algo", "ppo", "--env", "quad_env/Hover-v1", "--seeds", "x", "--out",
               str(tmp_path / "s"))
     assert r.returncode == 2 and "--seeds" in r.stderr
     r = sweep("--algo", "ppo", "--env", "quad_env/Nope-v0", "--out", str(tmp_path / "s"))
     assert r.returncode == 2 and "Nope-v0" in r.stderr
-    r = sweep("--algo", "ppo", "--env", "quad_env/Hover-v0", "--space",
+    r = sweep("--algo", "ppo", "--env", "quad_env/Hover-v1", "--space",
               str(write(tmp_path, {"gamma": {"uniform": [1, 0]}})), "--out", str(tmp_path / "s"))
     assert r.returncode == 2 and "'gamma'" in r.stderr
     assert not (tmp_path / "s").exists() and "Ray instance" not in r.stderr
@@ -95,7 +95,7 @@ def test_a_two_trial_sweep_stopped_by_sigterm_reports_the_crashing_trial_and_can
     # the second value passes the config's checks but the env refuses it when the trial runs
     space = dict(TINY, **{"env_kwargs.control_hz": {"grid": [50, 1.0e7]}})
     out = tmp_path / "sweep"
-    args = ["--algo", "ppo", "--env", "quad_env/Hover-v0", "--seeds", "0", "--space",
+    args = ["--algo", "ppo", "--env", "quad_env/Hover-v1", "--seeds", "0", "--space",
             str(write(tmp_path, space)), "--out", str(out)]
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen([sys.executable, str(ROOT / "sweep.py"), *args, "--n-timesteps",
@@ -127,16 +127,16 @@ def test_a_two_trial_sweep_stopped_by_sigterm_reports_the_crashing_trial_and_can
     assert stopped["status"] in ("stopped", "running")
     from agents.learned import LearnedAgent
 
-    LearnedAgent.load(run, "quad_env/Hover-v0", prefer_best=False)
+    LearnedAgent.load(run, "quad_env/Hover-v1", prefer_best=False)
     trials = list(csv.DictReader(open(out / "trials.csv")))
     assert sorted(t["status"] for t in trials) == ["error", "unfinished"]
     from ray import tune
 
     assert tune.Tuner.can_restore(str(out / "sweep"))  # what --resume continues
     assert "env_kwargs.control_hz=50" in (out / "results.md").read_text()
-    best = yaml.safe_load((out / "best.yaml").read_text())["quad_env/Hover-v0"]
+    best = yaml.safe_load((out / "best.yaml").read_text())["quad_env/Hover-v1"]
     assert best["env_kwargs"]["control_hz"] == 50
-    cfg.validate(best, "ppo", "quad_env/Hover-v0", "best.yaml")  # ready for configs/
+    cfg.validate(best, "ppo", "quad_env/Hover-v1", "best.yaml")  # ready for configs/
     again = sweep(*args, "--n-timesteps", "512")
     assert again.returncode == 2 and "--resume" in again.stderr  # not over the old one
     assert "Ray instance" not in again.stderr  # refused before Ray starts
@@ -174,7 +174,7 @@ def test_a_sweep_across_two_ray_nodes_survives_losing_one(tmp_path):
         space = dict(TINY, **{"eval.freq": 1024})
         proc = subprocess.Popen(
             [sys.executable, str(ROOT / "sweep.py"), "--algo", "ppo", "--env",
-             "quad_env/Hover-v0", "--seeds", "0-1", "--space", str(write(tmp_path, space)),
+             "quad_env/Hover-v1", "--seeds", "0-1", "--space", str(write(tmp_path, space)),
              "--n-timesteps", "4096", "--address", cluster.address, "--out", str(out)],
             cwd=ROOT, env={**os.environ, "OMP_NUM_THREADS": "1"}, stdout=subprocess.PIPE,
             stderr=subprocess.PIPE, text=True)

@@ -34,7 +34,7 @@ def train(*args):
     return in_process("train.py", *args)
 
 
-def tiny(algo, run_dir, steps=512, env_id="quad_env/Hover-v0"):
+def tiny(algo, run_dir, steps=512, env_id="quad_env/Hover-v1"):
     # two --set flags: repeated flags add up (the second must not replace the first)
     return train("--algo", algo, "--env", env_id, "--n-timesteps", str(steps), "--run-dir",
                  str(run_dir), "--set", *TINY[algo][:1], "--set", *TINY[algo][1:])
@@ -54,12 +54,12 @@ def test_tiny_run_writes_a_loadable_self_describing_folder_and_resumes(algo, tmp
     conf = yaml.safe_load((run / "config.yaml").read_text())
     assert meta["status"] == "done" and meta["timesteps"] >= 512
     assert meta["git_commit"] and meta["wall_clock_s"] > 0 and meta["steps_per_s_last_part"] > 0
-    assert conf["algo"] == algo and conf["env_id"] == "quad_env/Hover-v0" and conf["seed"] == 0
+    assert conf["algo"] == algo and conf["env_id"] == "quad_env/Hover-v1" and conf["seed"] == 0
     assert conf["config"]["n_envs"] == 4  # both --set overrides are in the resolved config
     assert conf["config"]["max_episode_steps"] == 100
-    agent = LearnedAgent.load(run, "quad_env/Hover-v0")
+    agent = LearnedAgent.load(run, "quad_env/Hover-v1")
     assert agent.obs_norm is not None  # normalisation statistics travel with the model
-    res = run_episodes(agent, "quad_env/Hover-v0", 1, max_episode_steps=50)
+    res = run_episodes(agent, "quad_env/Hover-v1", 1, max_episode_steps=50)
     assert res.episodes[0]["episode_steps"] <= 50
     # resume to a larger budget: same folder, the step count goes on
     r2 = train("--resume", str(run), "--n-timesteps", "1024")
@@ -73,17 +73,17 @@ def test_frame_stack_run_warm_starts_trains_and_flies_on_raw_observations(tmp_pa
     """frame_stack: 3 through train.py: the warm start, the normalisation statistics and the
     model all see 3 observations side by side; the loaded agent stacks them itself."""
     run = tmp_path / "run"
-    r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--n-timesteps", "512",
+    r = train("--algo", "ppo", "--env", "quad_env/Hover-v1", "--n-timesteps", "512",
               "--run-dir", str(run), "--set", *TINY["ppo"], "frame_stack=3",
               "pretrain.timesteps=2000", "pretrain.epochs=1")
     assert r.returncode == 0, r.stderr
-    d = gym_obs_dim("quad_env/Hover-v0")
-    agent = LearnedAgent.load(run, "quad_env/Hover-v0")
+    d = gym_obs_dim("quad_env/Hover-v1")
+    agent = LearnedAgent.load(run, "quad_env/Hover-v1")
     assert agent.frame_stack == 3 and agent.model.observation_space.shape == (3 * d,)
-    assert LearnedAgent.load(run / "best", "quad_env/Hover-v0").frame_stack == 3  # its config
+    assert LearnedAgent.load(run / "best", "quad_env/Hover-v1").frame_stack == 3  # its config
     assert agent.obs_norm.obs_rms.mean.shape == (3 * d,)
     assert json.loads((run / "meta.json").read_text())["pretrain"]["samples"] == 2000
-    res = run_episodes(agent, "quad_env/Hover-v0", 2, max_episode_steps=50)
+    res = run_episodes(agent, "quad_env/Hover-v1", 2, max_episode_steps=50)
     assert all(e["episode_steps"] <= 50 for e in res.episodes)
 
 
@@ -104,7 +104,7 @@ def test_sigint_leaves_a_loadable_checkpoint_and_a_resume_hint(tmp_path):
     run = tmp_path / "run"
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     proc = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "--no-progress", "--algo",
-                             "ppo", "--env", "quad_env/Hover-v0", "--n-timesteps", "10000000",
+                             "ppo", "--env", "quad_env/Hover-v1", "--n-timesteps", "10000000",
                              "--run-dir", str(run), "--set", *TINY["ppo"][:5]],
                             cwd=ROOT, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, preexec_fn=_default_sigint)
@@ -118,35 +118,35 @@ def test_sigint_leaves_a_loadable_checkpoint_and_a_resume_hint(tmp_path):
     assert f"python train.py --resume {run}" in err
     meta = json.loads((run / "meta.json").read_text())
     assert meta["status"] == "interrupted" and 0 < meta["timesteps"] < 10_000_000
-    agent = LearnedAgent.load(run, "quad_env/Hover-v0", prefer_best=False)
+    agent = LearnedAgent.load(run, "quad_env/Hover-v1", prefer_best=False)
     assert agent.model.num_timesteps == meta["timesteps"]
 
 
 def test_bad_config_key_type_and_env_fail_with_their_names(tmp_path):
-    r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(tmp_path / "a"),
+    r = train("--algo", "ppo", "--env", "quad_env/Hover-v1", "--run-dir", str(tmp_path / "a"),
               "--set", "bogus_key=1")
     assert r.returncode == 2 and "bogus_key" in r.stderr and "ppo.yaml" in r.stderr
-    r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(tmp_path / "b"),
+    r = train("--algo", "ppo", "--env", "quad_env/Hover-v1", "--run-dir", str(tmp_path / "b"),
               "--set", "n_envs=many")
     assert r.returncode == 2 and "'n_envs'" in r.stderr and "many" in r.stderr
     bad = tmp_path / "bad.yaml"
     bad.write_text("quad_env/Nope-v0:\n  n_envs: 1\n")
-    r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--conf", str(bad))
+    r = train("--algo", "ppo", "--env", "quad_env/Hover-v1", "--conf", str(bad))
     assert r.returncode == 2 and "Nope-v0" in r.stderr and "bad.yaml" in r.stderr
-    bad.write_text("quad_env/Hover-v0:\n  n_envs: 2\n  n_timesteps: 10\n  policy: MlpPolicy\n"
+    bad.write_text("quad_env/Hover-v1:\n  n_envs: 2\n  n_timesteps: 10\n  policy: MlpPolicy\n"
                    "  policy_kwargs: {activation_fn: swish}\n")
     with pytest.raises(cfg.ConfigError, match="activation_fn.*swish"):
-        cfg.load("ppo", "quad_env/Hover-v0", bad)
+        cfg.load("ppo", "quad_env/Hover-v1", bad)
     with pytest.raises(cfg.ConfigError, match="policy_kwargs.depth"):
-        cfg.load("ppo", "quad_env/Hover-v0", None, {"policy_kwargs": {"depth": 3}})
-    r = train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(tmp_path / "c"),
+        cfg.load("ppo", "quad_env/Hover-v1", None, {"policy_kwargs": {"depth": 3}})
+    r = train("--algo", "ppo", "--env", "quad_env/Hover-v1", "--run-dir", str(tmp_path / "c"),
               "--set", "env_kwargs.profile=stormy")
     assert r.returncode == 2 and "stormy" in r.stderr and "env_kwargs" in r.stderr
     for bad_k in (0, 2.5):
         with pytest.raises(cfg.ConfigError, match=f"frame_stack.*{bad_k}"):
-            cfg.load("ppo", "quad_env/Hover-v0", None, {"frame_stack": bad_k})
+            cfg.load("ppo", "quad_env/Hover-v1", None, {"frame_stack": bad_k})
     with pytest.raises(cfg.ConfigError, match="eval.nope"):
-        cfg.load("ppo", "quad_env/Hover-v0", None, {"eval": {"nope": 1}})
+        cfg.load("ppo", "quad_env/Hover-v1", None, {"eval": {"nope": 1}})
 
 
 def test_warm_start_imitates_the_feedback_baseline():
@@ -157,10 +157,10 @@ def test_warm_start_imitates_the_feedback_baseline():
     from agents.training.pretrain import warm_start
     from agents.training.build import make_env
 
-    block = cfg.load("ppo", "quad_env/Hover-v0", None, {"n_envs": 8})
-    env = make_env("quad_env/Hover-v0", block, 0)
+    block = cfg.load("ppo", "quad_env/Hover-v1", None, {"n_envs": 8})
+    env = make_env("quad_env/Hover-v1", block, 0)
     model = PPO("MlpPolicy", env, n_steps=64, batch_size=128, seed=0, device="cpu")
-    stats = warm_start(model, env, "quad_env/Hover-v0",
+    stats = warm_start(model, env, "quad_env/Hover-v1",
                        {"agent": "feedback", "timesteps": 8000, "epochs": 20, "batch_size": 256},
                        0,
                        {"profile": "perturbed"}, None, log=lambda *_: None)
@@ -169,9 +169,9 @@ def test_warm_start_imitates_the_feedback_baseline():
     assert stats["value_loss_after"] < stats["value_loss_before"]
     assert np.all(np.isfinite(env.obs_rms.var)) and env.obs_rms.count == 8000
     with pytest.raises(cfg.ConfigError, match="pretrain.epoch"):
-        cfg.load("ppo", "quad_env/Hover-v0", None, {"pretrain": {"epoch": 3}})
+        cfg.load("ppo", "quad_env/Hover-v1", None, {"pretrain": {"epoch": 3}})
     with pytest.raises(cfg.ConfigError, match="pretrain.agent.*oracle"):
-        cfg.load("ppo", "quad_env/Hover-v0", None, {"pretrain": {"agent": "oracle"}})
+        cfg.load("ppo", "quad_env/Hover-v1", None, {"pretrain": {"agent": "oracle"}})
 
 
 def test_warm_start_statistics_in_chunks_equal_the_whole_sample(monkeypatch):
@@ -180,7 +180,7 @@ def test_warm_start_statistics_in_chunks_equal_the_whole_sample(monkeypatch):
     from agents.training import pretrain
     from agents.training.build import make_env
 
-    env = make_env("quad_env/Hover-v0", cfg.load("ppo", "quad_env/Hover-v0", None,
+    env = make_env("quad_env/Hover-v1", cfg.load("ppo", "quad_env/Hover-v1", None,
                                                  {"n_envs": 2}), 0)
     rng = np.random.default_rng(0)
     obs = (rng.normal(3.0, 2.0, (2500, env.observation_space.shape[0]))
@@ -207,10 +207,10 @@ def test_sac_warm_start_fits_the_actor_and_both_critics():
     from agents.training.pretrain import warm_start
     from agents.training.build import make_env
 
-    block = cfg.load("sac", "quad_env/Hover-v0", None, {"n_envs": 8})
-    env = make_env("quad_env/Hover-v0", block, 0)
+    block = cfg.load("sac", "quad_env/Hover-v1", None, {"n_envs": 8})
+    env = make_env("quad_env/Hover-v1", block, 0)
     model = SAC("MlpPolicy", env, seed=0, device="cpu", learning_starts=0)
-    stats = warm_start(model, env, "quad_env/Hover-v0",
+    stats = warm_start(model, env, "quad_env/Hover-v1",
                        {"agent": "feedback", "timesteps": 8000, "epochs": 20, "batch_size": 256},
                        0, {"profile": "perturbed"}, 600, log=lambda *_: None)
     assert stats["action_mse_after"] < 0.25 * stats["action_mse_before"]
@@ -245,7 +245,7 @@ def test_td3_with_an_asymmetric_critic_a_curriculum_and_observation_options(tmp_
     its evaluation env with the same observation options (not the training-only ones), and
     the curriculum's weights reach the env and the logs."""
     conf = tmp_path / "td3.yaml"
-    conf.write_text(yaml.safe_dump({"quad_env/Hover-v0": {
+    conf.write_text(yaml.safe_dump({"quad_env/Hover-v1": {
         "policy": "AsymmetricMlpPolicy", "n_envs": 4, "n_timesteps": 600,
         "learning_rate": "lin_1e-3",
         "normalize": {"norm_obs": True, "norm_reward": False},
@@ -261,16 +261,16 @@ def test_td3_with_an_asymmetric_critic_a_curriculum_and_observation_options(tmp_
         "eval": {"n_episodes": 2, "freq": 300, "profiles": ["perturbed"]},
         "checkpoint_freq": 300}}))
     run = tmp_path / "run"
-    r = train("--algo", "td3", "--env", "quad_env/Hover-v0", "--conf", str(conf),
+    r = train("--algo", "td3", "--env", "quad_env/Hover-v1", "--conf", str(conf),
               "--run-dir", str(run))
     assert r.returncode == 0, r.stderr
-    agent = LearnedAgent.load(run, "quad_env/Hover-v0")
+    agent = LearnedAgent.load(run, "quad_env/Hover-v1")
     assert agent.obs_kwargs == {"action_history": 2, "privileged_obs": True}
     assert agent.model.policy.actor.features_dim == 30 + 8
     assert agent._actor is not None  # the numpy fast path
     schedule = agent.model.lr_schedule  # rl-zoo's lin_: linear from 1e-3 to 0
     assert schedule(1.0) == pytest.approx(1e-3) and schedule(0.25) == pytest.approx(2.5e-4)
-    res = run_episodes(agent, "quad_env/Hover-v0", 2, profile="perturbed",
+    res = run_episodes(agent, "quad_env/Hover-v1", 2, profile="perturbed",
                        max_episode_steps=30)
     assert len(res.episodes) == 2
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
@@ -279,8 +279,8 @@ def test_td3_with_an_asymmetric_critic_a_curriculum_and_observation_options(tmp_
     weights = [e.value for e in events.Scalars("curriculum/position_weight")]
     assert weights[0] == 1.0 and max(weights) == 3.0  # 1, 2, then capped at 3
     bad = yaml.safe_load(conf.read_text())
-    bad["quad_env/Hover-v0"]["curriculum"]["factors"] = {"altitude_weight": 1.2}
+    bad["quad_env/Hover-v1"]["curriculum"]["factors"] = {"altitude_weight": 1.2}
     conf.write_text(yaml.safe_dump(bad))
-    r = train("--algo", "td3", "--env", "quad_env/Hover-v0", "--conf", str(conf),
+    r = train("--algo", "td3", "--env", "quad_env/Hover-v1", "--conf", str(conf),
               "--run-dir", str(tmp_path / "bad"))
     assert r.returncode == 2 and "altitude_weight" in r.stderr

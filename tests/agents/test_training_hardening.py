@@ -21,7 +21,7 @@ ROOT = Path(__file__).resolve().parents[2]
 
 
 # ---- learned agents and train.py -----------------------------------------------------------------
-SHIPPED = POLICY_DIR / "ppo" / "Hover-v0"
+SHIPPED = POLICY_DIR / "ppo" / "Hover-v1"
 
 
 @pytest.mark.skipif(not (SHIPPED / "config.yaml").is_file(), reason="no shipped PPO Hover")
@@ -31,7 +31,7 @@ def test_a_run_without_its_normalisation_statistics_is_refused(tmp_path):
     for f in run.rglob("vecnormalize.pkl"):
         f.unlink()
     with pytest.raises(AgentLoadError, match="vecnormalize.pkl is missing"):
-        LearnedAgent.load(run, "quad_env/Hover-v0")
+        LearnedAgent.load(run, "quad_env/Hover-v1")
     r = subprocess.run([sys.executable, str(ROOT / "train.py"), "--resume", str(run)],
                        capture_output=True, text=True, timeout=300, cwd=ROOT)
     assert r.returncode == 2 and "vecnormalize.pkl" in r.stderr and "missing" in r.stderr
@@ -45,7 +45,7 @@ def test_train_refuses_bad_hyperparameters_before_building_anything(tmp_path):
     from agents.training import config as cfg
 
     run = tmp_path / "gamma"
-    r = _train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(run),
+    r = _train("--algo", "ppo", "--env", "quad_env/Hover-v1", "--run-dir", str(run),
                "--set", "gamma=abc")
     assert r.returncode == 2 and "'gamma' must be int or float, got 'abc'" in r.stderr
     assert not run.exists()  # nothing built, no model.zip
@@ -54,13 +54,13 @@ def test_train_refuses_bad_hyperparameters_before_building_anything(tmp_path):
                         (("gamma", 1.5), r"'gamma' must be in \[0.0, 1.0\]"),
                         (("n_epochs", 2.5), "'n_epochs' must be int")):
         with pytest.raises(cfg.ConfigError, match=match):
-            cfg.load("ppo", "quad_env/Hover-v0", None, dict([item]))
+            cfg.load("ppo", "quad_env/Hover-v1", None, dict([item]))
 
 
 @pytest.mark.long
 def test_train_resume_gives_clear_messages(tmp_path):
     run = tmp_path / "run"
-    r = _train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--n-timesteps", "256",
+    r = _train("--algo", "ppo", "--env", "quad_env/Hover-v1", "--n-timesteps", "256",
                "--run-dir", str(run), "--set", "n_envs=4", "n_steps=64", "batch_size=128",
                "n_epochs=1", "eval.n_episodes=0", "checkpoint_freq=1000000")
     assert r.returncode == 0, r.stderr
@@ -77,7 +77,7 @@ def test_train_resume_gives_clear_messages(tmp_path):
 
 def test_a_failing_run_is_marked_failed_with_the_reason(tmp_path):
     run = tmp_path / "run"
-    r = _train("--algo", "ppo", "--env", "quad_env/Hover-v0", "--run-dir", str(run),
+    r = _train("--algo", "ppo", "--env", "quad_env/Hover-v1", "--run-dir", str(run),
                "--set", "env_kwargs.control_hz=1e7")
     assert r.returncode == 2 and "control_hz" in r.stderr
     meta = json.loads((run / "meta.json").read_text())
@@ -87,7 +87,7 @@ def test_a_failing_run_is_marked_failed_with_the_reason(tmp_path):
 def test_ctrl_c_during_the_warm_start_saves_and_says_how_to_resume(tmp_path):
     run = tmp_path / "run"
     proc = subprocess.Popen([sys.executable, str(ROOT / "train.py"), "--no-progress", "--algo",
-                             "ppo", "--env", "quad_env/Hover-v0", "--n-timesteps", "512",
+                             "ppo", "--env", "quad_env/Hover-v1", "--n-timesteps", "512",
                              "--run-dir", str(run), "--set", "n_envs=4", "n_steps=64",
                              "batch_size=128", "pretrain.timesteps=4000000",
                              "pretrain.epochs=1"], cwd=ROOT, stdout=subprocess.PIPE,

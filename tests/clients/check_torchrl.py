@@ -10,7 +10,7 @@ import quad_env  # noqa: F401
 
 torch.set_num_threads(1)
 for mode in ("disabled", "same_step"):  # what torchrl accepts (DISABLED preferred)
-    venv = gym.make_vec("quad_env/Circle-v0", num_envs=8, max_episode_steps=50,
+    venv = gym.make_vec("quad_env/Circle-v1", num_envs=8, max_episode_steps=50,
                         autoreset_mode=mode)
     env = GymWrapper(venv)
     if not env.info_dict_reader:  # (SAME_STEP: GymWrapper registers its own)

@@ -18,12 +18,12 @@ echo "== torchrl"
 "$py" tests/clients/check_torchrl.py 2>&1 | grep -v "\[torchrl\]\[INFO\]"
 
 echo "== rl_zoo3 train"
-"$py" -m rl_zoo3.train --algo ppo --env quad_env/Hover-v0 --gym-packages quad_env \
+"$py" -m rl_zoo3.train --algo ppo --env quad_env/Hover-v1 --gym-packages quad_env \
     -conf tests/clients/zoo_ppo.yml -f "$work/logs" --seed 0 --eval-freq -1 > "$work/train.log"
-ls "$work/logs/ppo/quad_env-Hover-v0_1/quad_env-Hover-v0.zip"
+ls "$work/logs/ppo/quad_env-Hover-v1_1/quad_env-Hover-v1.zip"
 
 echo "== rl_zoo3 enjoy (rendering on)"
-"$py" -m rl_zoo3.enjoy --algo ppo --env quad_env/Hover-v0 --gym-packages quad_env \
+"$py" -m rl_zoo3.enjoy --algo ppo --env quad_env/Hover-v1 --gym-packages quad_env \
     -f "$work/logs" -n 300 2>&1 | grep -E "Episodes|Mean reward|render_mode"
 
 echo "== rl_zoo3 record_video (no --gym-packages: the ids come from importing quad_env)"
@@ -31,7 +31,7 @@ echo "== rl_zoo3 record_video (no --gym-packages: the ids come from importing qu
 import runpy, sys
 import quad_env  # noqa: F401
 work = sys.argv[1]
-sys.argv = ["record_video", "--algo", "ppo", "--env", "quad_env/Hover-v0", "-f", f"{work}/logs",
+sys.argv = ["record_video", "--algo", "ppo", "--env", "quad_env/Hover-v1", "-f", f"{work}/logs",
             "-n", "100", "-o", f"{work}/video"]
 runpy.run_module("rl_zoo3.record_video", run_name="__main__")
 PY

@@ -1,5 +1,5 @@
 # rl-zoo hyperparameters for the client check (run_clients.sh): a tiny PPO run, not a recipe
-quad_env/Hover-v0:
+quad_env/Hover-v1:
   n_envs: 2
   n_timesteps: !!float 512
   policy: MlpPolicy

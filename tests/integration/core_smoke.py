@@ -38,7 +38,7 @@ for env_id in sorted(quad_env.ENVS):
 extras = {"torch", "stable_baselines3", "rerun", "ray", "matplotlib", "moviepy", "tensorboard"}
 assert not extras & set(sys.modules), extras & set(sys.modules)
 missing = [m for m in ("rerun", "stable_baselines3") if importlib.util.find_spec(m) is None]
-for module, make in (("rerun", lambda: gym.make("quad_env/Hover-v0", render_mode="human")),
+for module, make in (("rerun", lambda: gym.make("quad_env/Hover-v1", render_mode="human")),
                      ("stable_baselines3",
                       lambda: __import__("quad_env.envs", fromlist=["SB3VecEnv"]).SB3VecEnv)):
     if module in missing:

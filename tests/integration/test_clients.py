@@ -30,7 +30,7 @@ from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 if __name__ == "__main__":
     torch.set_num_threads(1)
     cls = {"DummyVecEnv": DummyVecEnv, "SubprocVecEnv": SubprocVecEnv}[sys.argv[1]]
-    env = make_vec_env("quad_env/Hover-v0", n_envs=2, seed=0, vec_env_cls=cls,
+    env = make_vec_env("quad_env/Hover-v1", n_envs=2, seed=0, vec_env_cls=cls,
                        env_kwargs={"max_episode_steps": 40})
     assert env.render_mode == "rgb_array"
     model = PPO("MlpPolicy", env, n_steps=32, batch_size=32, n_epochs=1, seed=0)
@@ -61,10 +61,10 @@ import gymnasium as gym
 from stable_baselines3.common.env_util import make_vec_env
 from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv
 try:  # a plain id where quad_env was never imported: Gymnasium's own error
-    make_vec_env("quad_env/Hover-v0", n_envs=1, vec_env_cls=DummyVecEnv)
+    make_vec_env("quad_env/Hover-v1", n_envs=1, vec_env_cls=DummyVecEnv)
 except gym.error.NamespaceNotFound as exc:
     print("plain id:", exc)
-env = make_vec_env("quad_env:quad_env/Hover-v0", n_envs=2, vec_env_cls=SubprocVecEnv,
+env = make_vec_env("quad_env:quad_env/Hover-v1", n_envs=2, vec_env_cls=SubprocVecEnv,
                    env_kwargs={"max_episode_steps": 5})
 obs = env.reset()
 for _ in range(5):  # the fifth step truncates
@@ -76,7 +76,7 @@ env.close()
 
 def test_the_module_prefix_makes_an_id_work_in_any_process():
     """From `python -c` (no `__main__` module for the forkserver to preload, no import of
-    quad_env): `quad_env:quad_env/Hover-v0` imports the package wherever it is made."""
+    quad_env): `quad_env:quad_env/Hover-v1` imports the package wherever it is made."""
     out = subprocess.run([sys.executable, "-c", ANY_PROCESS], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -87,8 +87,8 @@ def test_the_module_prefix_makes_an_id_work_in_any_process():
 def test_sb3_contrib_recurrent_ppo_on_both_adapters():
     from sb3_contrib import RecurrentPPO
 
-    for env in (VecMonitor(SB3VecEnv.make("quad_env/Circle-v0", 4, max_episode_steps=30)),
-                make_vec_env("quad_env/Circle-v0", n_envs=2, env_kwargs={"max_episode_steps": 30})):
+    for env in (VecMonitor(SB3VecEnv.make("quad_env/Circle-v1", 4, max_episode_steps=30)),
+                make_vec_env("quad_env/Circle-v1", n_envs=2, env_kwargs={"max_episode_steps": 30})):
         model = RecurrentPPO("MlpLstmPolicy", env, n_steps=16, batch_size=32, n_epochs=1,
                              policy_kwargs={"lstm_hidden_size": 16}, seed=0)
         model.learn(64)
@@ -105,7 +105,7 @@ def test_gymnasium_single_env_wrappers(wrapper):
     from gymnasium import wrappers
 
     extra = {"FrameStackObservation": (4,)}.get(wrapper, ())
-    env = getattr(wrappers, wrapper)(gym.make("quad_env/Maneuver-v0", max_episode_steps=20),
+    env = getattr(wrappers, wrapper)(gym.make("quad_env/Maneuver-v1", max_episode_steps=20),
                                      *extra)
     obs, _ = env.reset(seed=0)
     for _ in range(25):
@@ -116,7 +116,7 @@ def test_gymnasium_single_env_wrappers(wrapper):
 
 
 def test_sb3_vec_env_follows_vecenvs_contract():
-    env = SB3VecEnv.make("quad_env/Hover-v0", 3, max_episode_steps=10)
+    env = SB3VecEnv.make("quad_env/Hover-v1", 3, max_episode_steps=10)
     env.reset()
     assert env.get_attr("num_envs") == [3, 3, 3]
     assert env.get_attr("num_envs", indices=[1]) == [3]
@@ -132,6 +132,6 @@ def test_sb3_vec_env_follows_vecenvs_contract():
     assert len(results) == 3
     assert env.env_is_wrapped(gym.Wrapper) == [False, False, False]
     with pytest.raises(ValueError, match="SAME_STEP"):
-        SB3VecEnv.make("quad_env/Hover-v0", 2, autoreset_mode="next_step")
+        SB3VecEnv.make("quad_env/Hover-v1", 2, autoreset_mode="next_step")
     with pytest.raises(ValueError, match="SAME_STEP"):
-        SB3VecEnv(gym.make_vec("quad_env/Hover-v0", num_envs=2))
+        SB3VecEnv(gym.make_vec("quad_env/Hover-v1", num_envs=2))

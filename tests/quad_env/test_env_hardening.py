@@ -33,7 +33,7 @@ any_float = st.floats(allow_nan=True, allow_infinity=True, width=32)
 @given(st.lists(finite, min_size=4, max_size=4))
 def test_any_finite_action_equals_its_clipped_action(values):
     a = np.array(values, np.float32)
-    e1, e2 = gym.make("quad_env/Circle-v0"), gym.make("quad_env/Circle-v0")
+    e1, e2 = gym.make("quad_env/Circle-v1"), gym.make("quad_env/Circle-v1")
     e1.reset(seed=0), e2.reset(seed=0)
     r1, r2 = e1.step(a), e2.step(np.clip(a, -1, 1))
     np.testing.assert_array_equal(r1[0], r2[0])
@@ -45,7 +45,7 @@ def test_any_finite_action_equals_its_clipped_action(values):
 @given(st.lists(any_float, min_size=4, max_size=4).filter(
     lambda v: not np.all(np.isfinite(v))))
 def test_any_non_finite_action_raises_naming_it_and_changes_nothing(values):
-    env, ref = gym.make("quad_env/Hover-v0"), gym.make("quad_env/Hover-v0")
+    env, ref = gym.make("quad_env/Hover-v1"), gym.make("quad_env/Hover-v1")
     env.reset(seed=1), ref.reset(seed=1)
     with pytest.raises(ValueError, match=r"action must be finite, got action\[0, \d\]"):
         env.step(np.array(values, np.float32))
@@ -55,7 +55,7 @@ def test_any_non_finite_action_raises_naming_it_and_changes_nothing(values):
 
 @pytest.mark.parametrize("shape", [(1, 4), (3,), (4, 1), (), (2, 4)])
 def test_single_env_refuses_other_action_shapes(shape):
-    env = gym.make("quad_env/Hover-v0").unwrapped
+    env = gym.make("quad_env/Hover-v1").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match=r"action must have shape \(4,\)"):
         env.step(np.zeros(shape, np.float32))
@@ -78,7 +78,7 @@ KEYWORDS = {
 def test_constructor_keywords_work_or_raise_naming_the_argument(item):
     key, value = item
     try:
-        env = gym.make("quad_env/Hover-v0", **{key: value})
+        env = gym.make("quad_env/Hover-v1", **{key: value})
     except (TypeError, ValueError, MemoryError) as exc:
         assert key in str(exc) or repr(value) in str(exc), (key, value, exc)
         return
@@ -98,7 +98,7 @@ FIELDS = {f: st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.none()
        .flatmap(lambda d: st.fixed_dictionaries({k: FIELDS[k] for k in d})))
 def test_profile_overrides_work_or_raise_naming_the_field(overrides):
     try:
-        venv = gym.make_vec("quad_env/Hover-v0", num_envs=8, profile="perturbed",
+        venv = gym.make_vec("quad_env/Hover-v1", num_envs=8, profile="perturbed",
                             profile_overrides=overrides)
     except (TypeError, ValueError) as exc:
         assert any(f"profile field {k}" in str(exc) for k in overrides), (overrides, exc)
@@ -118,7 +118,7 @@ def test_named_profile_override_errors():
                              ({"wind_mean_n": float("nan")}, "wind_mean_n must be finite"),
                              ({"mass": None}, "mass must be a number")):
         with pytest.raises((TypeError, ValueError), match=match):
-            gym.make("quad_env/Hover-v0", profile_overrides=overrides)
+            gym.make("quad_env/Hover-v1", profile_overrides=overrides)
 
 
 # ---- memory --------------------------------------------------------------------------------
@@ -127,16 +127,16 @@ def test_buffers_that_would_not_fit_are_refused_at_once_with_their_size(kwargs):
     t0 = time.perf_counter()
     with pytest.raises(MemoryError, match=r"would need [\d,.]+ GB"):
         if "num_envs" in kwargs:
-            gym.make_vec("quad_env/Hover-v0", profile="perturbed", **kwargs)
+            gym.make_vec("quad_env/Hover-v1", profile="perturbed", **kwargs)
         else:
-            gym.make("quad_env/Hover-v0", **kwargs)
+            gym.make("quad_env/Hover-v1", **kwargs)
     assert time.perf_counter() - t0 < 1.0
 
 
 def test_nominal_profile_allocates_no_noise_blocks():
-    core = gym.make_vec("quad_env/Hover-v0", num_envs=64).unwrapped.core
+    core = gym.make_vec("quad_env/Hover-v1", num_envs=64).unwrapped.core
     assert core.noise.shape == (64, 1, 16)
-    assert gym.make_vec("quad_env/Hover-v0", num_envs=64, profile="perturbed"
+    assert gym.make_vec("quad_env/Hover-v1", num_envs=64, profile="perturbed"
                         ).unwrapped.core.noise.shape == (64, 256, 16)
 
 
@@ -144,10 +144,10 @@ def test_nominal_profile_allocates_no_noise_blocks():
 def test_memory_is_bounded_by_the_episode_length_not_the_lifetime(vector):
     """The reference table stops growing: 20,000 steps of 100-step Maneuver episodes."""
     if vector:
-        env = gym.make_vec("quad_env/Maneuver-v0", num_envs=4, max_episode_steps=100,
+        env = gym.make_vec("quad_env/Maneuver-v1", num_envs=4, max_episode_steps=100,
                            random_start_time=True)
     else:
-        env = gym.make("quad_env/Maneuver-v0", max_episode_steps=100, random_start_time=True)
+        env = gym.make("quad_env/Maneuver-v1", max_episode_steps=100, random_start_time=True)
     env.reset(seed=0)
     core = env.unwrapped.core
     act = np.zeros((4, 4) if vector else 4, np.float32)
@@ -187,10 +187,10 @@ DIGEST = textwrap.dedent("""
     import hashlib, sys
     import numpy as np, gymnasium as gym, quad_env
     if sys.argv[1] == "small-first":
-        v = gym.make_vec("quad_env/Hover-v0", num_envs=10, profile="perturbed")
+        v = gym.make_vec("quad_env/Hover-v1", num_envs=10, profile="perturbed")
         v.reset(seed=0); v.step(np.zeros((10, 4), np.float32))
     threads = int(sys.argv[2])
-    venv = gym.make_vec("quad_env/Circle-v0", num_envs=300, profile="perturbed",
+    venv = gym.make_vec("quad_env/Circle-v1", num_envs=300, profile="perturbed",
                         max_episode_steps=40, num_threads=threads)
     obs, _ = venv.reset(seed=3)
     acts = np.random.default_rng(0).uniform(-0.3, 0.3, (90, 300, 4)).astype(np.float32)
@@ -235,7 +235,7 @@ READ_ONLY = textwrap.dedent("""
     tempfile.TemporaryFile = guarded
     import numpy as np, gymnasium as gym, quad_env
     from quad_env.envs import kernels
-    env = gym.make("quad_env/Hover-v0")
+    env = gym.make("quad_env/Hover-v1")
     env.reset(seed=0)
     obs = env.step(np.zeros(4, np.float32))[0]
     assert np.all(np.isfinite(obs))
@@ -254,7 +254,7 @@ def test_a_read_only_install_still_imports_and_runs(tmp_path):
     env = {k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"}
     env |= {"HOME": str(home), "XDG_CACHE_HOME": str(home / ".cache")}
     subprocess.run([sys.executable, "-c", "import numpy as np, gymnasium as gym, quad_env;"
-                    "e = gym.make('quad_env/Hover-v0'); e.reset(seed=0);"
+                    "e = gym.make('quad_env/Hover-v1'); e.reset(seed=0);"
                     "e.step(np.zeros(4, np.float32))"], check=True, timeout=600,
                    env={k: v for k, v in os.environ.items() if k != "NUMBA_CACHE_DIR"})
     both = subprocess.run([sys.executable, str(script), str(pkg), str(home)], env=env,
@@ -270,7 +270,7 @@ def test_a_read_only_install_still_imports_and_runs(tmp_path):
 
 def test_info_values_carry_no_state_after_the_env_moves_on():
     """Each step's info arrays are the step's own (later steps leave them alone)."""
-    venv = gym.make_vec("quad_env/Hover-v0", num_envs=3, autoreset_mode="same_step",
+    venv = gym.make_vec("quad_env/Hover-v1", num_envs=3, autoreset_mode="same_step",
                         max_episode_steps=2)
     venv.reset(seed=0)
     kept = []

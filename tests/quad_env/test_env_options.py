@@ -11,7 +11,7 @@ import quad_env
 from quad_env.envs import layout as L
 from quad_env.envs.reward import DEFAULT_WEIGHTS
 
-HOVER = "quad_env/Hover-v0"
+HOVER = "quad_env/Hover-v1"
 
 
 def rollout(env_id, steps=60, seed=3, n=None, **kwargs):

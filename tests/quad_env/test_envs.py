@@ -56,7 +56,7 @@ def test_reimport_registers_without_override_warning():
         importlib.reload(quad_env)
         quad_env.register_all()
     assert not [w for w in rec if "Overrid" in str(w.message)]
-    env = gym.make("quad_env:quad_env/Hover-v0")
+    env = gym.make("quad_env:quad_env/Hover-v1")
     assert isinstance(env.unwrapped, QuadEnv)
 
 
@@ -115,7 +115,7 @@ def test_compiled_action_map_equals_action_to_rotor_speed(action_type):
 
 
 def test_action_map_hover_bounds_and_clipping():
-    env = make("quad_env/Hover-v0").unwrapped
+    env = make("quad_env/Hover-v1").unwrapped
     core = env.core
     p = core.params
     np.testing.assert_allclose(core.action_to_rotor_speed(np.zeros(4)), p.hover_rotor_speed)
@@ -127,7 +127,7 @@ def test_action_map_hover_bounds_and_clipping():
     assert np.all(np.diff(w) > 0)
     np.testing.assert_allclose(core.rotor_speed_to_action(w), a, atol=1e-6)
     # out of range behaves like the bound, in the physics too
-    e1, e2 = make("quad_env/Hover-v0"), make("quad_env/Hover-v0")
+    e1, e2 = make("quad_env/Hover-v1"), make("quad_env/Hover-v1")
     e1.reset(seed=0)
     e2.reset(seed=0)
     big = np.array([5.0, -3.0, 1.0, 0.2], np.float32)
@@ -137,7 +137,7 @@ def test_action_map_hover_bounds_and_clipping():
 @pytest.mark.parametrize("bad", [np.full(4, np.nan), np.array([0, 0, np.inf, 0]), np.zeros(3),
                                  np.zeros((2, 4))])
 def test_bad_actions_raise_with_the_value(bad):
-    env = make("quad_env/Hover-v0").unwrapped
+    env = make("quad_env/Hover-v1").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action"):
         env.step(bad.astype(np.float32))
@@ -146,7 +146,7 @@ def test_bad_actions_raise_with_the_value(bad):
 @pytest.mark.parametrize("dtype", [np.float32, np.float64])
 @pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
 def test_non_finite_vector_action_raises_naming_where_and_what_and_changes_nothing(dtype, bad):
-    venv, ref = (gym.make_vec("quad_env/Hover-v0", num_envs=70) for _ in range(2))
+    venv, ref = (gym.make_vec("quad_env/Hover-v1", num_envs=70) for _ in range(2))
     venv.reset(seed=0), ref.reset(seed=0)
     a = np.zeros((70, 4), dtype)
     a[66, 2] = bad  # in the second block of lanes
@@ -160,14 +160,14 @@ def test_non_finite_vector_action_raises_naming_where_and_what_and_changes_nothi
 
 @pytest.mark.parametrize("dtype", [bool, complex, object])
 def test_non_real_actions_raise_with_the_dtype(dtype):
-    env = make("quad_env/Hover-v0").unwrapped
+    env = make("quad_env/Hover-v1").unwrapped
     env.reset(seed=0)
     with pytest.raises(ValueError, match=f"dtype {np.dtype(dtype)}"):
         env.step(np.zeros(4, dtype))
 
 
 def test_rotor_speed_action_type():
-    env = make("quad_env/Hover-v0", action_type="rotor_speed").unwrapped
+    env = make("quad_env/Hover-v1", action_type="rotor_speed").unwrapped
     p = env.core.params
     assert env.action_space.high[0] == pytest.approx(p.omega_max)
     env.reset(seed=0)
@@ -197,7 +197,7 @@ def test_random_actions_keep_obs_finite_inside_the_space_and_varying(env_id):
 
 
 def test_hover_command_flies_the_full_120_s():
-    env = make("quad_env/Hover-v0")
+    env = make("quad_env/Hover-v1")
     env.reset(seed=0)
     steps, te, tr = 0, False, False
     while not (te or tr):
@@ -208,7 +208,7 @@ def test_hover_command_flies_the_full_120_s():
 
 
 def test_doing_nothing_on_the_maneuver_start_stays_on_the_ground():
-    env = make("quad_env/Maneuver-v0")
+    env = make("quad_env/Maneuver-v1")
     env.reset(seed=0)
     for _ in range(500):
         obs, r, te, tr, info = env.step(-np.ones(4, np.float32))  # rotors off
@@ -216,7 +216,7 @@ def test_doing_nothing_on_the_maneuver_start_stays_on_the_ground():
     assert env.unwrapped.core.state[0, 2] == 0.0
 
 
-@pytest.mark.parametrize("env_id", ["quad_env/Hover-v0", "quad_env/Circle-v0"])
+@pytest.mark.parametrize("env_id", ["quad_env/Hover-v1", "quad_env/Circle-v1"])
 def test_crashing_never_pays(env_id):
     """Flying on always beats crashing: every non-terminal step is worth > 0, a crash costs."""
     crash, fly = make(env_id), make(env_id)
@@ -244,9 +244,9 @@ def test_sb3_adapter_ppo_and_sac_train():
     from quad_env.envs import SB3VecEnv
 
     torch.set_num_threads(1)
-    env = VecMonitor(SB3VecEnv.make("quad_env/Hover-v0", 8, max_episode_steps=50))
+    env = VecMonitor(SB3VecEnv.make("quad_env/Hover-v1", 8, max_episode_steps=50))
     PPO("MlpPolicy", env, n_steps=32, batch_size=64, n_epochs=1, seed=0).learn(512)
-    env = VecMonitor(SB3VecEnv.make("quad_env/Circle-v0", 2, max_episode_steps=50))
+    env = VecMonitor(SB3VecEnv.make("quad_env/Circle-v1", 2, max_episode_steps=50))
     SAC("MlpPolicy", env, learning_starts=20, seed=0).learn(200)
 
 
@@ -254,7 +254,7 @@ def test_sb3_adapter_ppo_and_sac_train():
 def test_sb3_adapter_reports_truncation_and_terminal_obs():
     from quad_env.envs import SB3VecEnv
 
-    env = SB3VecEnv.make("quad_env/Hover-v0", 2, max_episode_steps=5)
+    env = SB3VecEnv.make("quad_env/Hover-v1", 2, max_episode_steps=5)
     env.reset()
     for _ in range(5):
         obs, r, done, infos = env.step(np.zeros((2, 4), np.float32))
@@ -265,15 +265,15 @@ def test_sb3_adapter_reports_truncation_and_terminal_obs():
 
 def test_unknown_arguments_are_clear_errors():
     with pytest.raises(ValueError, match="ae999"):
-        gym.make("quad_env/Hover-v0", vehicle="ae999")
+        gym.make("quad_env/Hover-v1", vehicle="ae999")
     with pytest.raises(ValueError, match="windy"):
-        gym.make("quad_env/Hover-v0", profile="windy")
+        gym.make("quad_env/Hover-v1", profile="windy")
     with pytest.raises(ValueError, match="wind_speed"):
-        gym.make("quad_env/Hover-v0", profile_overrides={"wind_speed": 1.0})
+        gym.make("quad_env/Hover-v1", profile_overrides={"wind_speed": 1.0})
 
 
 def test_perturbed_profile_pushes_the_hover_command_off_the_set_point():
-    env = make("quad_env/Hover-v0", profile="perturbed", start_spread=0.0)
+    env = make("quad_env/Hover-v1", profile="perturbed", start_spread=0.0)
     env.reset(seed=4)
     for _ in range(250):  # 5 s of the nominal hover command under wind and model mismatch
         obs, r, te, tr, info = env.step(np.zeros(4, np.float32))
@@ -288,7 +288,7 @@ def test_perturbed_resets_fill_the_stated_ranges_and_no_more():
     """The compiled reset: start offsets, parameter mismatch and wind uniform in the profile's
     stated ranges (each filled to near its bounds), derived inverse columns consistent."""
     n = 4000
-    venv = gym.make_vec("quad_env/Hover-v0", num_envs=n, vectorization_mode="vector_entry_point",
+    venv = gym.make_vec("quad_env/Hover-v1", num_envs=n, vectorization_mode="vector_entry_point",
                         profile="perturbed")
     venv.reset(seed=1)
     core = venv.unwrapped.core
@@ -312,7 +312,7 @@ def test_perturbed_resets_fill_the_stated_ranges_and_no_more():
     assert wind.max() <= prof.wind_mean_n and wind.max() > 0.98 * prof.wind_mean_n
     assert np.all(core.wind[:, 2] == 0.0)
     # the Maneuver starts on the ground with the rotors stopped, whatever the spread
-    venv = gym.make_vec("quad_env/Maneuver-v0", num_envs=64,
+    venv = gym.make_vec("quad_env/Maneuver-v1", num_envs=64,
                         vectorization_mode="vector_entry_point", profile="perturbed")
     venv.reset(seed=2)
     s = venv.unwrapped.core.state
@@ -320,7 +320,7 @@ def test_perturbed_resets_fill_the_stated_ranges_and_no_more():
 
 
 def test_random_start_time_covers_the_whole_circle_lap():
-    venv = gym.make_vec("quad_env/Circle-v0", num_envs=256, vectorization_mode="vector_entry_point",
+    venv = gym.make_vec("quad_env/Circle-v1", num_envs=256, vectorization_mode="vector_entry_point",
                         random_start_time=True)
     _, info = venv.reset(seed=0)
     ref = venv.unwrapped.core.task.reference
@@ -332,7 +332,7 @@ def test_random_start_time_covers_the_whole_circle_lap():
 
 
 def test_observed_mean_error_is_the_moving_average_of_the_observed_error():
-    env = gym.make("quad_env/Hover-v0", profile="perturbed")
+    env = gym.make("quad_env/Hover-v1", profile="perturbed")
     obs, _ = env.reset(seed=3)
     np.testing.assert_array_equal(obs[27:30], 0.0)
     decay = np.exp(-0.02 / 2.0)
@@ -348,7 +348,7 @@ def test_observed_mean_error_is_the_moving_average_of_the_observed_error():
 
 def _land_from(t0: float) -> dict:
     """A soft touchdown on the pad, descending at 5 mm/s from 2 mm, starting at time t0."""
-    env = make("quad_env/Maneuver-v0")
+    env = make("quad_env/Maneuver-v1")
     env.reset(seed=0)
     core = env.unwrapped.core
     core.state[0, :3] = (5.0, 5.0, 0.002)
@@ -368,7 +368,7 @@ def test_landing_ahead_of_the_reference_does_not_pay():
     """The landing bonus counts from the reference's touchdown (37 s) and fades out for
     earlier touchdowns: nothing 4 s early, half 1 s early, all of it on time. (Each vehicle
     touches down 0.4 s after its start, at 5 mm/s.)"""
-    t_ref = make("quad_env/Maneuver-v0").unwrapped.core.task.reference.starts[-1]
+    t_ref = make("quad_env/Maneuver-v1").unwrapped.core.task.reference.starts[-1]
     early, late, on_time = _land_from(t_ref - 4.4), _land_from(t_ref - 1.4), _land_from(t_ref)
     assert early["landed"] and late["landed"] and on_time["landed"]
     assert 0.0051 > early["touchdown_speed"] > 0.0049
@@ -386,7 +386,7 @@ def test_one_rk4_step_per_control_step_is_converged():
 
     trajectories = []
     for substeps in (1, 8):
-        venv = gym.make_vec("quad_env/Circle-v0", num_envs=4,
+        venv = gym.make_vec("quad_env/Circle-v1", num_envs=4,
                             vectorization_mode="vector_entry_point", substeps=substeps)
         agent = FeedbackAgent.for_env(venv)
         obs, _ = venv.reset(seed=5)
@@ -406,8 +406,8 @@ def test_making_envs_imports_none_of_the_extras():
     """The envs need only the core (gymnasium, numpy, numba, Pillow); the SB3 adapter imports
     SB3 and torch (2 s of imports here) when asked for, or names the extra that installs it."""
     code = ("import sys, gymnasium as gym, quad_env\n"
-            "e = gym.make('quad_env/Hover-v0', render_mode='rgb_array'); e.reset(); e.render()\n"
-            "gym.make_vec('quad_env/Circle-v0', num_envs=2)\n"
+            "e = gym.make('quad_env/Hover-v1', render_mode='rgb_array'); e.reset(); e.render()\n"
+            "gym.make_vec('quad_env/Circle-v1', num_envs=2)\n"
             "heavy = {'torch', 'stable_baselines3', 'rerun', 'ray', 'matplotlib', 'moviepy',\n"
             "         'tensorboard', 'tqdm', 'rich'}\n"
             "assert not heavy & set(sys.modules), heavy & set(sys.modules)\n"

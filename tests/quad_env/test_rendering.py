@@ -31,25 +31,25 @@ def test_rgb_array_frames_show_the_vehicle_moving(env_id):
 
 
 def test_render_size_is_configurable_and_checked():
-    env = gym.make("quad_env/Hover-v0", render_mode="rgb_array", render_size=(320, 200))
+    env = gym.make("quad_env/Hover-v1", render_mode="rgb_array", render_size=(320, 200))
     env.reset(seed=0)
     assert env.render().shape == (200, 320, 3)
     with pytest.raises(ValueError, match="render_size"):
-        gym.make("quad_env/Hover-v0", render_mode="rgb_array", render_size=(10, 10))
+        gym.make("quad_env/Hover-v1", render_mode="rgb_array", render_size=(10, 10))
 
 
 def test_unknown_render_mode_names_the_offered_ones():
     with pytest.raises(ValueError, match=r"'rgb_array', 'human'"):
-        gym.make("quad_env/Hover-v0", render_mode="ascii")
-    env = gym.make("quad_env/Hover-v0")
+        gym.make("quad_env/Hover-v1", render_mode="ascii")
+    env = gym.make("quad_env/Hover-v1")
     assert env.metadata["render_modes"] == ["rgb_array", "human"]
     assert env.metadata["render_fps"] == 50
-    assert gym.make("quad_env/Hover-v0", control_hz=25).metadata["render_fps"] == 25
+    assert gym.make("quad_env/Hover-v1", control_hz=25).metadata["render_fps"] == 25
 
 
 def test_the_vehicle_is_drawn_where_the_camera_projects_it():
     """The pixel under the vehicle's projected centre changes when the vehicle is there."""
-    env = gym.make("quad_env/Hover-v0", render_mode="rgb_array").unwrapped
+    env = gym.make("quad_env/Hover-v1", render_mode="rgb_array").unwrapped
     env.reset(seed=0)
     with_vehicle = env.render()
     view = env._view
@@ -78,7 +78,7 @@ def test_rotor_colours_blue_at_rest_green_at_hover_red_at_max():
 
 
 def test_vector_env_renders_the_chosen_sub_envs():
-    venv = gym.make_vec("quad_env/Circle-v0", num_envs=4, render_mode="rgb_array",
+    venv = gym.make_vec("quad_env/Circle-v1", num_envs=4, render_mode="rgb_array",
                         render_envs=[0, 3])
     venv.reset(seed=0)
     venv.step(np.zeros((4, 4), np.float32))
@@ -86,9 +86,9 @@ def test_vector_env_renders_the_chosen_sub_envs():
     assert isinstance(frames, tuple) and len(frames) == 2
     assert all(f.shape == (480, 640, 3) for f in frames)
     with pytest.raises(ValueError, match="render_envs"):
-        gym.make_vec("quad_env/Circle-v0", num_envs=4, render_mode="rgb_array", render_envs=[7])
+        gym.make_vec("quad_env/Circle-v1", num_envs=4, render_mode="rgb_array", render_envs=[7])
     with pytest.raises(ValueError, match="'rgb_array'"):
-        gym.make_vec("quad_env/Circle-v0", num_envs=4, render_mode="human")
+        gym.make_vec("quad_env/Circle-v1", num_envs=4, render_mode="human")
 
 
 @pytest.mark.extra("video")
@@ -96,7 +96,7 @@ def test_record_video_writes_a_playable_mp4(tmp_path):
     import imageio_ffmpeg
     from gymnasium.wrappers import RecordVideo
 
-    env = RecordVideo(gym.make("quad_env/Hover-v0", render_mode="rgb_array",
+    env = RecordVideo(gym.make("quad_env/Hover-v1", render_mode="rgb_array",
                                max_episode_steps=40), str(tmp_path / "video"),
                       disable_logger=True)
     env.reset(seed=0)
@@ -121,9 +121,9 @@ def test_a_missing_extra_is_named_before_anything_is_built(monkeypatch, tmp_path
 
     monkeypatch.setattr(extras, "installed", lambda module: module != "rerun")
     with pytest.raises(ImportError, match=r"render_mode='human' needs rerun.*quad_env\[rerun\]"):
-        gym.make("quad_env/Hover-v0", render_mode="human")
+        gym.make("quad_env/Hover-v1", render_mode="human")
     with pytest.raises(ImportError, match=r"RerunRecorder needs rerun.*quad_env\[rerun\]"):
-        RerunRecorder(gym.make("quad_env/Hover-v0"), tmp_path)
+        RerunRecorder(gym.make("quad_env/Hover-v1"), tmp_path)
     monkeypatch.setattr(extras, "installed", lambda module: module != "stable_baselines3")
     with pytest.raises(ImportError, match=r"SB3VecEnv needs stable_baselines3.*quad_env\[train\]"):
         from quad_env.envs import SB3VecEnv  # noqa: F401
@@ -133,7 +133,7 @@ def test_a_missing_extra_is_named_before_anything_is_built(monkeypatch, tmp_path
 def test_human_mode_without_a_display_warns_once_and_runs_on(monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
-    env = gym.make("quad_env/Hover-v0", render_mode="human")
+    env = gym.make("quad_env/Hover-v1", render_mode="human")
     with warnings.catch_warnings(record=True) as rec:
         warnings.simplefilter("always")
         env.reset(seed=0)

@@ -30,7 +30,7 @@ def test_bad_thread_counts_name_the_argument(bad):
     import gymnasium as gym
 
     with pytest.raises((TypeError, ValueError), match="num_threads"):
-        gym.make_vec("quad_env/Hover-v0", num_envs=300, num_threads=bad)
+        gym.make_vec("quad_env/Hover-v1", num_envs=300, num_threads=bad)
 
 
 def test_run_claimed_reraises_and_the_pool_goes_on():

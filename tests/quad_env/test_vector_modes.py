@@ -95,7 +95,7 @@ def test_native_equals_sync_with_substeps_another_integrator_and_many_threads(mo
     """The dynamics' other loops (two substeps of the report's scheme), and the parallel step
     (more vehicles than PARALLEL_MIN_VEHICLES on two threads, a partial lane block)."""
     n = parallel_n
-    native, sync = make_pair("quad_env/Hover-v0", n, mode, 30, profile="perturbed",
+    native, sync = make_pair("quad_env/Hover-v1", n, mode, 30, profile="perturbed",
                              substeps=2, integrator="report", num_threads=2)
     assert native.unwrapped.core._threads == 2  # the parallel step
     acts = np.random.default_rng(3).uniform(-0.3, 0.3, (70, n, 4)).astype(np.float32)
@@ -109,7 +109,7 @@ def test_native_equals_sync_when_buffered_draws_run_out(monkeypatch, mode, paral
     monkeypatch.setattr(quad_env.envs.core, "RESET_BLOCK", 2)
     monkeypatch.setattr(quad_env.envs.core, "NOISE_BLOCK", 5)
     n = parallel_n
-    native, sync = make_pair("quad_env/Maneuver-v0", n, mode, 20, profile="perturbed",
+    native, sync = make_pair("quad_env/Maneuver-v1", n, mode, 20, profile="perturbed",
                              random_start_time=True, num_threads=2)
     assert native.unwrapped.core._threads == 2  # the parallel step
     acts = np.random.default_rng(5).uniform(-0.3, 0.3, (70, n, 4)).astype(np.float32)
@@ -117,14 +117,14 @@ def test_native_equals_sync_when_buffered_draws_run_out(monkeypatch, mode, paral
 
 
 def test_info_dtypes_are_numpy_and_typed():
-    venv = gym.make_vec("quad_env/Hover-v0", num_envs=3)
+    venv = gym.make_vec("quad_env/Hover-v1", num_envs=3)
     venv.reset(seed=0)
     _, _, _, _, infos = venv.step(np.zeros((3, 4), np.float32))
     assert all(infos[k].dtype == np.dtype(bool) for k in BOOL_KEYS)
     assert all(infos[k].dtype == np.dtype(np.int64) for k in INT_KEYS)
     assert all(infos[k].dtype == np.dtype(np.float64) for k in INFO_KEYS
                if k not in BOOL_KEYS + INT_KEYS)
-    env = gym.make("quad_env/Hover-v0")
+    env = gym.make("quad_env/Hover-v1")
     _, info0 = env.reset(seed=0)
     info = env.step(np.zeros(4, np.float32))[4]
     assert isinstance(info0["t"], np.float64)
@@ -133,7 +133,7 @@ def test_info_dtypes_are_numpy_and_typed():
 
 @pytest.mark.parametrize("name", ["next_step", "SAME_STEP", "Disabled", AutoresetMode.DISABLED])
 def test_autoreset_mode_by_name_or_member(name):
-    venv = gym.make_vec("quad_env/Hover-v0", num_envs=2, autoreset_mode=name)
+    venv = gym.make_vec("quad_env/Hover-v1", num_envs=2, autoreset_mode=name)
     want = name if isinstance(name, AutoresetMode) else {
         "next_step": AutoresetMode.NEXT_STEP, "SAME_STEP": AutoresetMode.SAME_STEP,
         "Disabled": AutoresetMode.DISABLED}[name]
@@ -141,17 +141,17 @@ def test_autoreset_mode_by_name_or_member(name):
 
 
 def test_default_mode_is_gymnasiums_next_step():
-    assert gym.make_vec("quad_env/Hover-v0", num_envs=2).autoreset_mode == AutoresetMode.NEXT_STEP
+    assert gym.make_vec("quad_env/Hover-v1", num_envs=2).autoreset_mode == AutoresetMode.NEXT_STEP
 
 
 def test_bad_mode_and_options_are_clear_errors():
     with pytest.raises(ValueError, match="autoreset_mode.*'sometimes'"):
-        gym.make_vec("quad_env/Hover-v0", num_envs=2, autoreset_mode="sometimes")
-    venv = gym.make_vec("quad_env/Hover-v0", num_envs=3, autoreset_mode="disabled")
+        gym.make_vec("quad_env/Hover-v1", num_envs=2, autoreset_mode="sometimes")
+    venv = gym.make_vec("quad_env/Hover-v1", num_envs=3, autoreset_mode="disabled")
     with pytest.raises(ValueError, match="unknown reset option.*'anything'"):
         venv.reset(options={"anything": 1})
     with pytest.raises(ValueError, match="unknown reset option.*'anything'"):
-        gym.make("quad_env/Hover-v0").reset(options={"anything": 1})
+        gym.make("quad_env/Hover-v1").reset(options={"anything": 1})
     venv.reset(seed=0)
     with pytest.raises(TypeError, match="reset_mask"):
         venv.reset(options={"reset_mask": [True, False, True]})
@@ -164,7 +164,7 @@ def test_bad_mode_and_options_are_clear_errors():
 
 
 def test_reset_mask_resets_only_the_masked_sub_envs():
-    venv = gym.make_vec("quad_env/Hover-v0", num_envs=3, autoreset_mode="disabled",
+    venv = gym.make_vec("quad_env/Hover-v1", num_envs=3, autoreset_mode="disabled",
                         profile="perturbed")
     obs0, _ = venv.reset(seed=0)
     for _ in range(5):
@@ -175,12 +175,12 @@ def test_reset_mask_resets_only_the_masked_sub_envs():
     np.testing.assert_array_equal(obs1[[0, 2]], obs[[0, 2]])  # the others as they were
     np.testing.assert_array_equal(venv.unwrapped.core.state[[0, 2]], state_before[[0, 2]])
     assert info["_t"].tolist() == mask.tolist()
-    single = gym.make("quad_env/Hover-v0", profile="perturbed")
+    single = gym.make("quad_env/Hover-v1", profile="perturbed")
     np.testing.assert_array_equal(obs1[1], single.reset(seed=8)[0])  # seed + i, as Sync
 
 
 def test_stepping_before_reset_or_a_finished_sub_env_raises():
-    venv = gym.make_vec("quad_env/Hover-v0", num_envs=2, autoreset_mode="disabled",
+    venv = gym.make_vec("quad_env/Hover-v1", num_envs=2, autoreset_mode="disabled",
                         max_episode_steps=3)
     with pytest.raises(ResetNeeded, match="reset"):
         venv.step(np.zeros((2, 4), np.float32))
@@ -189,7 +189,7 @@ def test_stepping_before_reset_or_a_finished_sub_env_raises():
         venv.step(np.zeros((2, 4), np.float32))
     with pytest.raises(ResetNeeded, match=r"sub-env\(s\) \[0, 1\]"):
         venv.step(np.zeros((2, 4), np.float32))
-    env = gym.make("quad_env/Hover-v0").unwrapped
+    env = gym.make("quad_env/Hover-v1").unwrapped
     env.reset(seed=0)
     while not env.step(np.full(4, -1.0, np.float32))[2]:  # rotors off: falls and crashes
         pass
@@ -204,7 +204,7 @@ def test_stepping_before_reset_or_a_finished_sub_env_raises():
 def test_gymnasium_vector_wrappers_accept_the_default_mode(wrapper):
     from gymnasium.wrappers import vector as vw
 
-    venv = gym.make_vec("quad_env/Circle-v0", num_envs=4, max_episode_steps=20)
+    venv = gym.make_vec("quad_env/Circle-v1", num_envs=4, max_episode_steps=20)
     extra = {"DtypeObservation": (np.float64,), "TransformObservation": (lambda o: 2 * o, None),
              "RescaleAction": (np.float32(-2.0), np.float32(2.0))}.get(wrapper, ())
     env = getattr(vw, wrapper)(venv, *extra)
