@@ -22,9 +22,9 @@ _base: &base
 
 quad_env/Hover-v1:
   <<: *base
-  # measured (seeds 0 and 2, 16 + 16 episodes): 100 % / 100 % from 0.5 M steps; lr 2e-3: seed 2
-  # at 0.7 M; 1e-3: 0.8 to 1.0 M (docs/training.md)
-  n_timesteps: !!float 6e5
+  # -v0, 0.6 M steps: 100 % / 100 % on seeds 0-2; -v1, 0.6 M: seed 2 94 % perturbed (three
+  # episodes 0.11 to 0.33 m off); lr 2e-3: seed 2 at 0.7 M; 1e-3: 0.8 to 1.0 M (docs/training.md)
+  n_timesteps: !!float 8e5
   learning_rate: !!float 3e-3
   max_episode_steps: 500  # 10 s episodes from random starts; evaluated over the full 120 s
   eval: {freq: 200000, n_episodes: 16, profiles: [nominal, perturbed]}
@@ -40,9 +40,12 @@ quad_env/Circle-v1:
   # 1 and 2 crashed 4 and 5 of 50 perturbed episodes in the first 4 s (the start from rest is
   # rare in that curriculum); from t = 0 (3 M steps) seed 2 crashed 1 of 50, seed 0 9 of 50,
   # also in the first seconds (4 M: 94 % of 50). Training on starts 1.5x as far off as the
-  # evaluated ones fixed that: seed 0, 100 % / 100 % on the benchmark's 50
+  # evaluated ones fixed that: seed 0, 100 % / 100 % on the benchmark's 50. Any heading at the
+  # start (yaw +/-120 deg x 1.5): on -v1 seed 0 otherwise let its heading slip a full turn
+  # twice a lap (0 % / 0 %); with them 100 % / 100 % at 3 M (docs/training.md)
   max_episode_steps: 3250
-  env_kwargs: {profile: perturbed, random_start_time: false, start_spread: 1.5}
+  env_kwargs: {profile: perturbed, random_start_time: false, start_spread: 1.5,
+               start_ranges: {yaw_deg: 120.0}}
   eval: {freq: 500000, n_episodes: 32, profiles: [nominal, perturbed]}
   checkpoint_freq: 500000
 
