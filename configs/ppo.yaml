@@ -40,12 +40,13 @@ quad_env/Circle-v1:
   # 1 and 2 crashed 4 and 5 of 50 perturbed episodes in the first 4 s (the start from rest is
   # rare in that curriculum); from t = 0 (3 M steps) seed 2 crashed 1 of 50, seed 0 9 of 50,
   # also in the first seconds (4 M: 94 % of 50). Training on starts 1.5x as far off as the
-  # evaluated ones fixed that: seed 0, 100 % / 100 % on the benchmark's 50. Any heading at the
-  # start (yaw +/-120 deg x 1.5): on -v1 seed 0 otherwise let its heading slip a full turn
-  # twice a lap (0 % / 0 %); with them 100 % / 100 % at 3 M (docs/training.md)
+  # evaluated ones fixed that: seed 0, 100 % / 100 % on the benchmark's 50. Heading pays 2.5x
+  # the env's default: on -v1 at the default, seed 0 let its heading slip a full turn twice a
+  # lap (0 % / 0 %); starts at any heading cured that but slowed the others (seeds 1-3: 84, 4,
+  # 46 % perturbed at 4 M; docs/training.md)
   max_episode_steps: 3250
   env_kwargs: {profile: perturbed, random_start_time: false, start_spread: 1.5,
-               start_ranges: {yaw_deg: 120.0}}
+               heading_weight: 1.0}
   eval: {freq: 500000, n_episodes: 32, profiles: [nominal, perturbed]}
   checkpoint_freq: 500000
 

@@ -97,4 +97,8 @@ def hyperparameters(algo: str, block: dict) -> dict:
         hp["learning_rate"] = LinearSchedule(start)
     if isinstance(hp.get("train_freq"), list):
         hp["train_freq"] = tuple(hp["train_freq"])
+    if (block.get("curriculum") or {}).get("relabel"):
+        from .relabel import TermReplayBuffer
+
+        hp["replay_buffer_class"] = TermReplayBuffer
     return hp

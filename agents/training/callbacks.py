@@ -109,13 +109,16 @@ class Curriculum(BaseCallback):
     `every` env steps each weight in `factors` is multiplied by its factor, up to its cap in
     `caps`; the weights in force are logged (curriculum/<name>) and set on the training env by
     `set_reward_weights`. A resumed run starts from the weights its step count implies. The
-    replay buffer keeps the rewards its transitions earned (they are not recomputed)."""
+    replay buffer keeps the rewards its transitions earned, or, with `relabel` (a
+    `agents.training.relabel.TermReplayBuffer`), has them recomputed at the new weights, as
+    Learning to Fly does."""
 
     def __init__(self, every: int, factors: dict, caps: dict | None = None,
-                 start: dict | None = None):
+                 start: dict | None = None, relabel: bool = False):
         super().__init__()
         self.every, self.factors, self.caps = int(every), dict(factors), dict(caps or {})
         self.start = dict(start or {})  # the env's weights at step 0
+        self.relabel = relabel
         self.level = -1
 
     def weights_at(self, timesteps: int) -> dict:
@@ -133,6 +136,8 @@ class Curriculum(BaseCallback):
         self.level = level
         weights = self.weights_at(self.num_timesteps)
         self.training_env.env_method("set_reward_weights", **weights)
+        if self.relabel:
+            self.model.replay_buffer.relabel(weights)
         for k, v in weights.items():
             self.logger.record(f"curriculum/{k}", v)
 

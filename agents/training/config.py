@@ -44,6 +44,7 @@ CURRICULUM_KEYS = {
     "every": ((int, float), "env steps between two growths of the weights"),
     "factors": ((dict,), "reward weight name -> factor per growth"),
     "caps": ((dict,), "reward weight name -> the largest value it grows to"),
+    "relabel": ((bool,), "recompute the replay buffer's rewards at each growth (SAC, TD3)"),
 }
 EVAL_KEYS = {
     "freq": ((int, float), "environment steps between evaluations"),
@@ -155,6 +156,12 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
         _check_type(value, EVAL_KEYS[key][0], f"eval.{key}", where)
     _check_pretrain(block.get("pretrain"), where)
     _check_curriculum(block.get("curriculum"), where)
+    if (block.get("curriculum") or {}).get("relabel") and algo == "ppo":
+        raise ConfigError(f"{where}: curriculum.relabel needs a replay buffer (sac, td3); ppo "
+                          f"learns from fresh rollouts")
+    if (block.get("curriculum") or {}).get("relabel") and block.get("pretrain"):
+        raise ConfigError(f"{where}: curriculum.relabel and pretrain do not go together (the "
+                          f"demonstrations in the replay buffer carry no reward terms)")
     norm = block.get("normalize", False)
     if isinstance(norm, dict):
         for key, value in norm.items():
@@ -255,6 +262,13 @@ def _check_curriculum(spec: dict | None, where: str) -> None:
             if isinstance(value, bool) or not isinstance(value, int | float) or value <= 0:
                 raise ConfigError(f"{where}: curriculum.{part}.{name} must be a number > 0, "
                                   f"got {value!r}")
+    if spec.get("relabel"):
+        from .relabel import LINEAR_TERMS
+
+        other = sorted(set(spec["factors"]) - set(LINEAR_TERMS))
+        if other:
+            raise ConfigError(f"{where}: curriculum.relabel rescales only the linear terms' "
+                              f"weights {sorted(LINEAR_TERMS)}; the factors name {other}")
 
 
 def parse_set(items: list[str]) -> dict:

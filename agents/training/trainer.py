@@ -99,6 +99,12 @@ def _build_model(run: Run, env):
     return model, env
 
 
+def _attach_buffer(model, env) -> None:
+    """A relabelling replay buffer reads the reward terms of this env (`relabel`)."""
+    if hasattr(getattr(model, "replay_buffer", None), "attach"):
+        model.replay_buffer.attach(env)
+
+
 def _warm_start(run: Run, model, env) -> None:
     """The config's behaviour-cloning warm start, once per run (again if it was interrupted)."""
     if run.block.get("pretrain") and "pretrain" not in run.meta:
@@ -128,7 +134,8 @@ def _callbacks(run: Run, steps0: int, progress: bool, on_eval) -> tuple[list, Su
         c = block["curriculum"]
         start = {**DEFAULT_WEIGHTS, **{k: v for k, v in block.get("env_kwargs", {}).items()
                                        if k in DEFAULT_WEIGHTS}}
-        callbacks.append(Curriculum(c["every"], c["factors"], c.get("caps"), start))
+        callbacks.append(Curriculum(c["every"], c["factors"], c.get("caps"), start,
+                                    relabel=bool(c.get("relabel"))))
     callbacks.append(Checkpoint(run.run_dir, block.get("checkpoint_freq", max(total // 10, 1)),
                                 run.save_replay_buffer))
     callbacks.append(Progress(total, evaluator, progress))
@@ -226,6 +233,7 @@ def _train(run: Run, command: str, progress: bool, on_eval) -> Path:
             runs.write_config(run.run_dir, {**run.conf_data,
                                             "env": env_record(run.env_id, run.block)})
         model, env = _build_model(run, env)
+        _attach_buffer(model, env)
         steps0 = model.num_timesteps
         _warm_start(run, model, env)
         remaining = total - model.num_timesteps

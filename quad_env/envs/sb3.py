@@ -6,6 +6,10 @@ it) plus "is_success" and the episode metrics. All sub-envs are one batched simu
 VecEnv methods that take `indices` (`get_attr`, `set_attr`, `env_method`) act on the batch:
 they accept all sub-envs (indices None or every index) and refuse a subset with a ValueError;
 `get_attr` of a missing attribute raises AttributeError, as SB3's own VecEnvs do.
+`reward_terms` holds the last step's reward terms, (num_envs, 7) in `layout.REWARD_KEYS` order,
+the finished episode's for a sub-env that restarted (they add up to the reward), and
+`term_weights` the reward weights they were paid at: what a replay buffer keeps to recompute
+rewards when the weights change (`agents.training.relabel`).
 """
 
 from __future__ import annotations
@@ -15,7 +19,10 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv
 
+from .layout import REWARD_KEYS
 from .quad_env import QuadVectorEnv, check_autoreset_mode
+
+_TERMS = tuple("reward_" + k for k in REWARD_KEYS)
 
 # the episode summary copied into a finished sub-env's info
 INFO_SUMMARY = ("is_success", "pos_rmse", "max_pos_err", "energy_wh", "touchdown_speed_final",
@@ -35,6 +42,9 @@ class SB3VecEnv(VecEnv):
         self.render_mode = venv.render_mode
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
         self._actions = None
+        self.reward_terms = np.zeros((venv.num_envs, len(_TERMS)))
+        self._core = unwrapped.core
+        self.term_weights = dict(self._core.reward_weights)
 
     @classmethod
     def make(cls, env_id: str, num_envs: int, **kwargs) -> SB3VecEnv:
@@ -64,11 +74,17 @@ class SB3VecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self):
+        self.term_weights = dict(self._core.reward_weights)
         obs, reward, terminated, truncated, infos = self.venv.step(self._actions)
         done = terminated | truncated
         out = [{} for _ in range(self.num_envs)]
+        terms = self.reward_terms
+        for j, k in enumerate(_TERMS):
+            terms[:, j] = infos[k]
         if done.any():
             final = infos["final_info"]
+            for j, k in enumerate(_TERMS):
+                terms[done, j] = final[k][done]
             keys = [k for k in INFO_SUMMARY if k in final]
             for i in np.flatnonzero(done):
                 d = out[i]
