@@ -26,9 +26,11 @@ PROBE_RTOL = 1e-6  # the probe's numbers agree to this across machines and compi
 
 def git_commit(exclude: str | Path | None = None) -> str | None:
     """HEAD, with "-dirty" when tracked code differs from it: the shipped policies (retrained
-    in place) and the run folder `exclude` are data, not code; None outside a checkout."""
+    in place), the training benchmark's copies of run files (`docs/training_runs`, written
+    between the runs of a benchmark) and the run folder `exclude` are data, not code; None
+    outside a checkout."""
     here = Path(__file__).resolve().parent
-    spec = ["--", ":/", ":(exclude,top)policies"] + (
+    spec = ["--", ":/", ":(exclude,top)policies", ":(exclude,top)docs/training_runs"] + (
         [f":(exclude){Path(exclude).resolve()}"] if exclude else [])
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True,
