@@ -36,6 +36,8 @@ import numba
 from numba import njit
 from numba.core.caching import _CacheLocator
 
+from .files import replace_via
+
 _STRICT = dict(cache=True, error_model="numpy")
 jit = njit(**_STRICT)  # functions that allocate (reference counting on)
 jit_nogil = njit(nogil=True, **_STRICT)  # ... and release the GIL (run on worker threads)
@@ -116,9 +118,9 @@ def _drop_stale(folders: list[Path]) -> None:
     for folder in folders:
         for f in (folder / "__pycache__").glob("*.nb[ic]"):
             f.unlink(missing_ok=True)
-    tmp = marker.with_name(f"{marker.name}.{os.getpid()}.tmp")
-    tmp.write_text(digest)
-    os.replace(tmp, marker)
+    # a temporary file per process: workers importing at once do not share one
+    replace_via(marker, lambda tmp: tmp.write_text(digest),
+                tmp=marker.with_name(f"{marker.name}.{os.getpid()}.tmp"))
 
 
 def configure_cache() -> None:

@@ -35,15 +35,15 @@ def unknown_id(env_id) -> str | None:
 
 
 def register_all() -> None:
-    for env_id, (task, seconds) in ENVS.items():
-        for version_id, kwargs in ((env_id, {}), *((k, v) for k, v in FORMER.items()
-                                                   if current(k) == env_id)):
-            if version_id in gym.registry:
-                continue
-            gym.register(
-                id=version_id,
-                entry_point="quad_env.envs.quad_env:QuadEnv",
-                vector_entry_point="quad_env.envs.quad_env:QuadVectorEnv",
-                max_episode_steps=int(round(seconds * CONTROL_HZ)),
-                kwargs={"task": task, **kwargs},
-            )
+    specs = {k: (task, seconds, {}) for k, (task, seconds) in ENVS.items()}
+    specs |= {k: (*ENVS[current(k)], kwargs) for k, kwargs in FORMER.items()}
+    for env_id, (task, seconds, kwargs) in specs.items():
+        if env_id in gym.registry:
+            continue
+        gym.register(
+            id=env_id,
+            entry_point="quad_env.envs.quad_env:QuadEnv",
+            vector_entry_point="quad_env.envs.quad_env:QuadVectorEnv",
+            max_episode_steps=int(round(seconds * CONTROL_HZ)),
+            kwargs={"task": task, **kwargs},
+        )

@@ -11,6 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from quad_env.files import write_atomic
+from quad_env.registration import ENVS
 from quad_env.envs.profiles import PROFILES
 
 CSV_COLUMNS = ("agent", "env_id", "profile", "vehicle", "seed", "success", "pos_rmse",
@@ -22,7 +23,7 @@ METRICS = ("success", "pos_rmse", "max_pos_err", "max_heading_err_deg", "touchdo
 
 def episode_row(agent: str, env_id: str, profile: str, vehicle: str, ep: dict) -> dict:
     """One CSV row from an episode summary (touchdown_speed None where it does not apply)."""
-    has_td = env_id.endswith("Maneuver-v1") and ep["has_touchdown"]
+    has_td = ENVS.get(env_id, ("",))[0] == "maneuver" and ep["has_touchdown"]
     return {"agent": agent, "env_id": env_id, "profile": profile, "vehicle": vehicle,
             "seed": ep["seed"], "success": bool(ep["is_success"]),
             "pos_rmse": ep["pos_rmse"], "max_pos_err": ep["max_pos_err"],

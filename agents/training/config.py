@@ -155,13 +155,7 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
                               f"{sorted(EVAL_KEYS)}")
         _check_type(value, EVAL_KEYS[key][0], f"eval.{key}", where)
     _check_pretrain(block.get("pretrain"), where)
-    _check_curriculum(block.get("curriculum"), where)
-    if (block.get("curriculum") or {}).get("relabel") and algo == "ppo":
-        raise ConfigError(f"{where}: curriculum.relabel needs a replay buffer (sac, td3); ppo "
-                          f"learns from fresh rollouts")
-    if (block.get("curriculum") or {}).get("relabel") and block.get("pretrain"):
-        raise ConfigError(f"{where}: curriculum.relabel and pretrain do not go together (the "
-                          f"demonstrations in the replay buffer carry no reward terms)")
+    _check_curriculum(block.get("curriculum"), algo, bool(block.get("pretrain")), where)
     norm = block.get("normalize", False)
     if isinstance(norm, dict):
         for key, value in norm.items():
@@ -242,7 +236,7 @@ def _check_pretrain(spec: dict | None, where: str) -> None:
                           f"{spec['agent']!r}")
 
 
-def _check_curriculum(spec: dict | None, where: str) -> None:
+def _check_curriculum(spec: dict | None, algo: str, pretrain: bool, where: str) -> None:
     from quad_env.envs.layout import REWARD_WEIGHTS
 
     if spec is None:
@@ -265,6 +259,12 @@ def _check_curriculum(spec: dict | None, where: str) -> None:
     if spec.get("relabel"):
         from .relabel import LINEAR_TERMS
 
+        if algo == "ppo":
+            raise ConfigError(f"{where}: curriculum.relabel needs a replay buffer (sac, td3); "
+                              f"ppo learns from fresh rollouts")
+        if pretrain:
+            raise ConfigError(f"{where}: curriculum.relabel and pretrain do not go together "
+                              f"(the demonstrations in the replay buffer carry no reward terms)")
         other = sorted(set(spec["factors"]) - set(LINEAR_TERMS))
         if other:
             raise ConfigError(f"{where}: curriculum.relabel rescales only the linear terms' "

@@ -177,7 +177,8 @@ class QuadCore:
         if unknown:
             raise ValueError(f"unknown reward weight(s) {unknown}; expected some of "
                              f"{list(L.REWARD_WEIGHTS)}")
-        self.reward_weights.update(_checked_weights(weights))
+        # a new dict, not an update: a holder of the old one keeps the weights it was paid at
+        self.reward_weights = {**self.reward_weights, **_checked_weights(weights)}
         self._write_weights(self.env_consts)
 
     def _write_weights(self, ec: np.ndarray) -> None:

@@ -42,9 +42,9 @@ class SB3VecEnv(VecEnv):
         self.render_mode = venv.render_mode
         super().__init__(venv.num_envs, venv.single_observation_space, venv.single_action_space)
         self._actions = None
-        self.reward_terms = np.zeros((venv.num_envs, len(_TERMS)))
         self._core = unwrapped.core
-        self.term_weights = dict(self._core.reward_weights)
+        self.term_weights = self._core.reward_weights  # replaced, never changed, by the core
+        self._last = None  # the last step's infos and ended sub-envs
 
     @classmethod
     def make(cls, env_id: str, num_envs: int, **kwargs) -> SB3VecEnv:
@@ -74,17 +74,13 @@ class SB3VecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self):
-        self.term_weights = dict(self._core.reward_weights)
+        self.term_weights = self._core.reward_weights
         obs, reward, terminated, truncated, infos = self.venv.step(self._actions)
         done = terminated | truncated
+        self._last = (infos, done)
         out = [{} for _ in range(self.num_envs)]
-        terms = self.reward_terms
-        for j, k in enumerate(_TERMS):
-            terms[:, j] = infos[k]
         if done.any():
             final = infos["final_info"]
-            for j, k in enumerate(_TERMS):
-                terms[done, j] = final[k][done]
             keys = [k for k in INFO_SUMMARY if k in final]
             for i in np.flatnonzero(done):
                 d = out[i]
@@ -93,6 +89,18 @@ class SB3VecEnv(VecEnv):
                 for k in keys:
                     d[k] = final[k][i].item()
         return obs, reward.astype(np.float32), done, out
+
+    @property
+    def reward_terms(self) -> np.ndarray:
+        """The last step's reward terms (num_envs, 7), read from its infos when asked."""
+        if self._last is None:
+            return np.zeros((self.num_envs, len(_TERMS)))
+        infos, done = self._last
+        terms = np.stack([infos[k] for k in _TERMS], axis=1)
+        if done.any():
+            final = infos["final_info"]
+            terms[done] = np.stack([final[k][done] for k in _TERMS], axis=1)
+        return terms
 
     def close(self):
         self.venv.close()
