@@ -34,7 +34,7 @@ MAX_ACTION_HISTORY = 256
 OBSERVATION_OPTIONS = ("action_history", "privileged_obs")
 # ... and those that only shape training episodes: their starts, ends and reward
 TRAINING_OPTIONS = ("start_spread", "random_start_time", "start_ranges", "guided_start_fraction",
-                    "max_pos_err", "heading_reward", *L.REWARD_WEIGHTS)
+                    "max_pos_err", "max_yaw_err_deg", "heading_reward", *L.REWARD_WEIGHTS)
 # start_ranges keys -> (the task's attribute it replaces, the factor into SI, the largest value)
 START_RANGES = {"pos_m": ("start_pos_spread", 1.0, 5.0),
                 "vel_mps": ("start_vel_spread", 1.0, 10.0),
@@ -84,7 +84,7 @@ class QuadCore:
                  random_start_time: bool = False, start_spread: float | None = None,
                  start_ranges: dict | None = None, guided_start_fraction: float = 0.0,
                  action_history: int = 0, privileged_obs: bool = False,
-                 max_pos_err: float | None = None,
+                 max_pos_err: float | None = None, max_yaw_err_deg: float | None = None,
                  position_weight: float = DEFAULT_WEIGHTS["position_weight"],
                  velocity_weight: float = DEFAULT_WEIGHTS["velocity_weight"],
                  heading_weight: float = DEFAULT_WEIGHTS["heading_weight"],
@@ -122,6 +122,8 @@ class QuadCore:
         self.privileged_obs = arguments.flag("privileged_obs", privileged_obs)
         self.max_pos_err = (None if max_pos_err is None else arguments.number(
             "max_pos_err", max_pos_err, low=0.0, low_open=True))
+        self.max_yaw_err_deg = (None if max_yaw_err_deg is None else arguments.number(
+            "max_yaw_err_deg", max_yaw_err_deg, low=0.0, high=180.0, low_open=True))
         weights = dict(zip(L.REWARD_WEIGHTS, (position_weight, velocity_weight, heading_weight,
                                               alive_weight, rate_weight, effort_weight,
                                               crash_penalty), strict=True))
@@ -228,6 +230,7 @@ class QuadCore:
         self._write_weights(ec)
         ec[L.E_HEAD_COSINE] = self.heading_reward == "cosine"
         ec[L.E_MAX_POS_ERR] = self.max_pos_err or 0.0
+        ec[L.E_MAX_YAW_ERR] = np.deg2rad(self.max_yaw_err_deg or 0.0)
         ec[L.E_ACT_HIST] = self.action_history
         ec[L.E_OBS_ACT_HIST] = self.obs_dim - self.privileged_dim - 4 * self.action_history
         ec[L.E_PRIVILEGED] = self.privileged_obs

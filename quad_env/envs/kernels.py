@@ -123,11 +123,13 @@ def _is_finite(s, w):
 
 
 @inline
-def _terminate(i, s, err, touch, r22, finite, episode, task_consts, env_consts):
+def _terminate(i, s, err, yaw_err, touch, r22, finite, episode, task_consts, env_consts):
     """(crashed, landed, touchdown, touchdown that is a crash) of vehicle i this step; marks it
-    airborne once above the task's airborne height. Leaving the flight volume, or the sphere
-    of E_MAX_POS_ERR around the reference where set, is a crash."""
-    out_of_volume = 0.0 < env_consts[L.E_MAX_POS_ERR] < err
+    airborne once above the task's airborne height. Leaving the flight volume, the sphere of
+    E_MAX_POS_ERR around the reference or a heading error beyond E_MAX_YAW_ERR (where set) is
+    a crash."""
+    out_of_volume = (0.0 < env_consts[L.E_MAX_POS_ERR] < err
+                     or 0.0 < env_consts[L.E_MAX_YAW_ERR] < abs(yaw_err))
     for r in range(3):
         out_of_volume = (out_of_volume or s[r] < task_consts[C.C_VOL_LO + r]
                          or s[r] > task_consts[C.C_VOL_HI + r])
@@ -235,8 +237,8 @@ def _evaluate_one(i, j, lane, state, episode, noise, noise_idx, ref, ends, task_
     rot, heading, e_pos, e_vel, yaw_e, phase = tracking_errors(s, ref, k)
     yaw_err = yaw_e[2]
     err = math.sqrt(e_pos[0] ** 2 + e_pos[1] ** 2 + e_pos[2] ** 2)
-    crashed, landed, td, crash_td = _terminate(i, s, err, touch, rot[8], finite, episode,
-                                               task_consts, env_consts)
+    crashed, landed, td, crash_td = _terminate(i, s, err, yaw_err, touch, rot[8], finite,
+                                               episode, task_consts, env_consts)
     ev = math.sqrt(e_vel[0] ** 2 + e_vel[1] ** 2 + e_vel[2] ** 2)
     om2 = s[10] ** 2 + s[11] ** 2 + s[12] ** 2
     r0 = r1 = r2 = r3 = r4 = r5 = 0.0  # scalars, written into the info row once (no views)

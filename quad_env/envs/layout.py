@@ -103,11 +103,12 @@ INFO_ROW = {k: j for keys in (FLOAT_KEYS, INT_KEYS, BOOL_KEYS) for j, k in enume
 # E_MAX_STEPS: the vector env's time limit (0: none)
 E_WEIGHTS = 22  # 22:29 the reward weights, in REWARD_WEIGHTS order
 (E_MAX_POS_ERR, E_ACT_HIST, E_OBS_ACT_HIST, E_PRIVILEGED, E_OBS_PRIVILEGED,
- E_R_MAX, E_HEAD_COSINE) = range(29, 36)
-E_DIM = 36  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
+ E_R_MAX, E_HEAD_COSINE, E_MAX_YAW_ERR) = range(29, 37)
+E_DIM = 37  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
 # actions in the history, E_OBS_ACT_HIST and E_OBS_PRIVILEGED where they start in the
 # observation; E_R_MAX: the best step reward (the landing bonus pays it per step);
-# E_HEAD_COSINE: 1 for v0's broad heading term (1 + cos e) / 2, 0 for v1's 1 - |e| / pi
+# E_HEAD_COSINE: 1 for v0's broad heading term (1 + cos e) / 2, 0 for v1's 1 - |e| / pi;
+# E_MAX_YAW_ERR: terminate beyond this heading error [rad] (0: never)
 # the reward's weights, as the env's keyword arguments name them
 REWARD_WEIGHTS = ("position_weight", "velocity_weight", "heading_weight", "alive_weight",
                   "rate_weight", "effort_weight", "crash_penalty")

@@ -94,7 +94,8 @@ ENV_DOC = """
     Terminated: crash (ground contact for Hover and Circle; Maneuver: touchdown faster than
     0.5 m/s or tilted beyond 30 deg), tilt beyond 60 deg, leaving the flight volume
     (Hover/Circle |x|, |y| <= 6 m; Maneuver -3 .. 8 m; z <= 5 m) or, with `max_pos_err` d,
-    a position error beyond d [m] (a training option), non-finite state; Maneuver: landed
+    a position error beyond d [m], with `max_yaw_err_deg` h a heading error beyond h [deg]
+    (training options: each ends the episode as a crash), non-finite state; Maneuver: landed
     (touchdown after climbing above 0.2 m). Truncated: the registered time limit at
     50 Hz: Hover 6000 steps (120 s), Circle 3250 (65 s), Maneuver 3000 (60 s); pass
     `max_episode_steps` to `gymnasium.make` to change it (also when changing `control_hz`).
@@ -120,6 +121,7 @@ ENV_DOC = """
     | start_ranges | None | start offset half-widths replacing the task's (Starting State) |
     | guided_start_fraction | 0 | share of episodes that start on the reference |
     | max_pos_err | None | terminate beyond this position error [m] |
+    | max_yaw_err_deg | None | terminate beyond this heading error [deg], (0, 180] |
     | action_history | 0 | append the last k actions to the observation |
     | privileged_obs | False | append the privileged block (for critics) |
     | position_weight ... crash_penalty | see Rewards | the reward's weights |
@@ -158,7 +160,7 @@ ENV_DOC = """
         10 deg yaw offset cost PPO Hover policies little, and failed their 5 deg bound
       - training options, off by default (the defaults are the same env, bit for bit):
         `action_history`, `privileged_obs`, `start_ranges`, `guided_start_fraction`,
-        `max_pos_err`, the reward weights and `set_reward_weights`
+        `max_pos_err`, the reward weights and `set_reward_weights`; later `max_yaw_err_deg`
 """
 
 

@@ -1,5 +1,5 @@
 """The env's training options: action history, the privileged block, start ranges and guided
-starts, the termination sphere, reward weights (and changing them), each against what its
+starts, the termination sphere and heading bound, reward weights (and changing them), each against what its
 docstring states; every option off is the default env, bit for bit."""
 
 import gymnasium as gym
@@ -35,7 +35,8 @@ def rollout(env_id, steps=60, seed=3, n=None, **kwargs):
 def test_every_option_at_its_default_is_the_default_env():
     _, a = rollout(HOVER, profile="perturbed")
     _, b = rollout(HOVER, profile="perturbed", action_history=0, privileged_obs=False,
-                   max_pos_err=None, guided_start_fraction=0.0, start_ranges={},
+                   max_pos_err=None, max_yaw_err_deg=None, guided_start_fraction=0.0,
+                   start_ranges={},
                    **DEFAULT_WEIGHTS)
     assert len(a) == len(b)
     for (oa, ra, ia, *_), (ob, rb, ib, *_) in zip(a, b, strict=True):
@@ -123,6 +124,30 @@ def test_max_pos_err_ends_the_episode_as_a_crash_beyond_the_sphere():
     assert not info["is_success"]
 
 
+def test_max_yaw_err_deg_ends_the_episode_as_a_crash_beyond_the_bound():
+    spin = np.array([0.1, -0.1, 0.1, -0.1], np.float32)  # rotors 1 and 3 faster: a yaw torque
+    ends = {}
+    for bound in (20.0, 40.0, None):
+        env = gym.make(HOVER, max_yaw_err_deg=bound)
+        env.reset(seed=0)
+        for k in range(1000):
+            obs, r, te, tr, info = env.step(spin)
+            if te:
+                break
+            assert bound is None or abs(np.degrees(info["yaw_err"])) <= bound
+        ends[bound] = (k, te, info)
+    for bound in (20.0, 40.0):
+        k, te, info = ends[bound]
+        assert te and info["crashed"] and bound < abs(np.degrees(info["yaw_err"])) < bound + 5
+        assert info["reward_terminal"] == -DEFAULT_WEIGHTS["crash_penalty"]
+    assert ends[20.0][0] < ends[40.0][0]
+    # without the bound the same spin goes on past 40 deg: the bound, not the flight, ended it
+    assert ends[None][0] > ends[40.0][0]
+    for bad in (0.0, -5.0, 181.0, float("nan")):
+        with pytest.raises(ValueError, match="max_yaw_err_deg"):
+            gym.make(HOVER, max_yaw_err_deg=bad)
+
+
 def test_reward_weights_scale_their_terms_and_can_change_mid_training():
     w = {"position_weight": 2.0, "velocity_weight": 0.0, "heading_weight": 0.1,
          "alive_weight": 1.0, "rate_weight": 0.0, "effort_weight": 0.0, "crash_penalty": 3.0}
@@ -150,14 +175,15 @@ def test_reward_weights_scale_their_terms_and_can_change_mid_training():
 @pytest.mark.parametrize("env_id", list(quad_env.ENVS))
 def test_gymnasium_check_env_with_every_option(env_id):
     env = gym.make(env_id, profile="perturbed", action_history=4, privileged_obs=True,
-                   guided_start_fraction=0.1, max_pos_err=2.0,
+                   guided_start_fraction=0.1, max_pos_err=2.0, max_yaw_err_deg=90.0,
                    start_ranges={"tilt_deg": 30.0})
     check_env(env.unwrapped, skip_render_check=True)
 
 
 def test_vector_env_with_options_equals_single_envs():
     kw = dict(profile="perturbed", action_history=2, privileged_obs=True,
-              guided_start_fraction=0.3, max_pos_err=0.6, start_spread=2.0)
+              guided_start_fraction=0.3, max_pos_err=0.6, max_yaw_err_deg=20.0,
+              start_spread=2.0)
     n, steps = 5, 80
     venv = gym.make_vec(HOVER, num_envs=n, vectorization_mode="vector_entry_point",
                         max_episode_steps=40, **kw)
