@@ -43,12 +43,12 @@ quad_env/Circle-v1:
   # evaluated ones fixed that: seed 0, 100 % / 100 % on the benchmark's 50. Heading pays 2.5x
   # the env's default: on -v1 at the default, seed 0 let its heading slip a full turn twice a
   # lap (0 % / 0 %); starts at any heading cured that but slowed the others (seeds 1-3: 84, 4,
-  # 46 % perturbed at 4 M; docs/training.md). Even so seed 2 slipped its heading and seed 3
-  # let its altitude drift 0.65 m: training episodes end as a crash 0.5 m or 60 deg off
-  # (the evaluated task is the full one)
+  # 46 % perturbed at 4 M; docs/training.md). Even so seed 2 slipped its heading a turn and
+  # seed 3 let its altitude drift 0.65 m: training episodes end as a crash 1 m or 60 deg off
+  # (the evaluated task is the full one; 0.5 m lost seed 0's recoveries from bad starts)
   max_episode_steps: 3250
   env_kwargs: {profile: perturbed, random_start_time: false, start_spread: 1.5,
-               heading_weight: 1.0, max_pos_err: 0.5, max_yaw_err_deg: 60}
+               heading_weight: 1.0, max_pos_err: 1.0, max_yaw_err_deg: 60}
   eval: {freq: 500000, n_episodes: 32, profiles: [nominal, perturbed]}
   checkpoint_freq: 500000
 
