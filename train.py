@@ -41,6 +41,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="override config keys (dotted for nested, values as YAML); repeatable")
     p.add_argument("--run-dir", help="run folder (default: runs/<algo>_<env>_s<seed>_<time>)")
     p.add_argument("--resume", metavar="RUN_DIR", help="continue an earlier run from its folder")
+    p.add_argument("--backend", choices=("sb3", "sbx"),
+                   help="learner library: sb3 (torch) or sbx (JAX, the sbx extra; sac, td3); "
+                        "the same as --set backend=... (default: the config's, else sb3)")
     p.add_argument("--threads", type=int, default=1,
                    help="torch threads (1 is fastest for small MLPs)")
     p.add_argument("--save-replay-buffer", action="store_true",
@@ -59,6 +62,13 @@ def parse(argv):
     return a
 
 
+def overrides(a) -> dict:
+    out = cfg.parse_set(a.set)
+    if a.backend is not None:
+        out["backend"] = a.backend
+    return out
+
+
 def main(argv=None) -> int:
     argv = sys.argv[1:] if argv is None else argv
     a = parse(argv)
@@ -70,7 +80,7 @@ def main(argv=None) -> int:
         from agents.training.trainer import train  # (torch and SB3: after the flags)
 
         run = train(a.algo, a.env, seed=a.seed, n_timesteps=a.n_timesteps, conf=a.conf,
-                    overrides=cfg.parse_set(a.set), run_dir=a.run_dir, resume=a.resume,
+                    overrides=overrides(a), run_dir=a.run_dir, resume=a.resume,
                     threads=a.threads, progress=not a.no_progress,
                     save_replay_buffer=a.save_replay_buffer, argv=["train.py", *argv])
     except (cfg.ConfigError, RunFolderError, FileExistsError, FileNotFoundError) as exc:

@@ -28,19 +28,37 @@ _warm: &warm
   ent_coef: auto_0.01
 
 quad_env/Hover-v1:
-  <<: [*warm, *base]
-  # from scratch, 8 vehicles, one gradient step per 4 transitions: 100 % / 100 % first at
-  # 400,000 steps with the former heading reward (22 min); with the present one 0 % / 0 % at
-  # 450,000 (RMSE 0.14 m, 28.9 min beside other runs). 16 vehicles at one gradient step per 8
-  # transitions and lr 1e-3: RMSE 2.4 m at 100,000. So, as the Circle (below): a warm start
-  # from the feedback baseline, best/ keeping it where SAC does not improve on it
+  # from scratch: no warm start, no demonstrations, nothing of the baseline. On sbx (JAX):
+  # its gradient steps cost a fifth of SB3's here, so 8 per 16 env steps (one per 2
+  # transitions) fit the time; layer-normalised critics; lr 3e-4. With SB3's critics (no
+  # layer norm), at 4 per 16 steps, or at lr 1e-3 the runs peaked near 100 k steps and fell
+  # apart (docs/training.md). The warm start this block had: configs/experiments/
+  policy: MlpPolicy
+  backend: sbx
   n_envs: 16
-  n_timesteps: !!float 2e4
-  max_episode_steps: 500
-  learning_rate: !!float 1e-5
-  pretrain: {agent: feedback, timesteps: !!float 3e5, epochs: 10, action_noise: 0.03}
-  eval: {freq: 10000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 10000
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  n_timesteps: !!float 3e5
+  learning_rate: !!float 3e-4
+  buffer_size: 300000
+  learning_starts: 10000
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 8
+  ent_coef: auto_0.05     # the temperature starts low: at 1 its entropy bonus swamps the reward
+  target_entropy: -6.0
+  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, layer_norm: true}
+  max_episode_steps: 500  # 10 s episodes; evaluated over the full 120 s
+  # ended 1 m from the set point (a training option: the evaluated task is the full one);
+  # precision and heading pay more as training goes on, as configs/td3.yaml
+  env_kwargs: {profile: perturbed, max_pos_err: 1.0}
+  curriculum:
+    every: 100000
+    factors: {position_weight: 1.2, heading_weight: 1.3}
+    caps: {position_weight: 3.0, heading_weight: 2.0}
+  eval: {freq: 50000, n_episodes: 16, profiles: [nominal, perturbed]}
+  checkpoint_freq: 100000
 
 quad_env/Circle-v1:
   <<: [*warm, *base]

@@ -14,6 +14,7 @@ EXTRAS = {  # extra: the modules it provides that the code imports
     "video": ("moviepy",),
     "sweep": ("ray", "matplotlib"),  # (with [train], which sweep.py checks too)
     "plots": ("matplotlib",),
+    "sbx": ("sbx", "jax", "flax"),  # the JAX learner backend (agents.training.backends)
 }
 
 

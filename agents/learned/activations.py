@@ -1,4 +1,5 @@
-"""The activation functions a config may name, once: config name -> (torch.nn class, numpy)."""
+"""The activation functions a config may name, once: config name -> (torch.nn class, numpy);
+flax (`agents.training.backends`) names them as the configs do."""
 
 from __future__ import annotations
 
@@ -12,9 +13,3 @@ ACTIVATIONS = {
     "silu": ("SiLU", lambda x: x / (1.0 + np.exp(-x))),
 }
 
-
-def torch_activation(name: str):
-    """The torch.nn class of a config's activation name."""
-    import torch
-
-    return getattr(torch.nn, ACTIVATIONS[name][0])

@@ -79,12 +79,13 @@ class LearnedAgent:
         if env_id is not None and trained_for is not None and trained_for != env_id:
             raise AgentLoadError(f"{model_path} was trained for {trained_for!r}, not {env_id!r}")
         algos = [conf["algo"]] if "algo" in conf else list(ALGOS)
+        backend = (conf.get("config") or {}).get("backend", "sb3")
         if not zipfile.is_zipfile(model_path):
             raise AgentLoadError(f"{model_path} is not a valid SB3 model file (not a zip)")
         model, errors = None, []
         for algo in algos:
             try:
-                model = algo_class(algo).load(model_path, device="cpu")
+                model = algo_class(algo, backend).load(model_path, device="cpu")
                 break
             except Exception as exc:  # noqa: BLE001  (report every failure below)
                 errors.append(f"{algo}: {exc}")

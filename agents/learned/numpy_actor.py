@@ -28,13 +28,15 @@ def numpy_actor(model):
     them (what `model.predict(obs, deterministic=True)` returns, within float32 rounding).
     Several times faster than SB3's `predict` (torch dispatch and the distribution objects),
     which is most of an evaluation's time. The arrays are views of the torch parameters, so
-    they follow training."""
+    they follow training. sbx's SAC and TD3 (`_sbx_actor`) likewise."""
     from stable_baselines3.common.distributions import DiagGaussianDistribution
     from stable_baselines3.common.policies import ActorCriticPolicy
     from stable_baselines3.sac.policies import SACPolicy
     from stable_baselines3.td3.policies import TD3Policy
 
     policy = model.policy
+    if type(model).__module__.startswith("sbx."):
+        return _sbx_actor(model)
     if isinstance(policy, ActorCriticPolicy):
         if (type(policy.action_dist) is not DiagGaussianDistribution or policy.squash_output):
             return None
@@ -62,6 +64,40 @@ def numpy_actor(model):
             layers.append(NUMPY[name])
         else:
             return None
+    return _numpy_layers(model, layers, width, squash, rescale)
+
+
+def _sbx_actor(model):
+    """sbx's TD3 and SAC actors (flax): Dense layers with the policy's activation between
+    them; TD3's last layer ends in a tanh, SAC's deterministic action is tanh of its mean
+    (the layer before the log-std one). None for anything else (layer norm, dropout). A
+    copy of the parameters: build it again after training on."""
+    actor = model.policy.actor
+    params = model.policy.actor_state.params["params"]
+    names = [f"Dense_{i}" for i in range(len(params))]
+    probe = np.linspace(-3.0, 3.0, 13, dtype=np.float32)  # a loaded model's is a new object
+    out = np.asarray(actor.activation_fn(probe))
+    act_name = next((k for k, (_, f) in ACTIVATIONS.items()
+                     if np.allclose(out, f(probe), atol=1e-6)), None)
+    if sorted(params) != sorted(names) or act_name not in ACTIVATIONS:
+        return None
+    sac = type(actor).__name__ == "SquashedGaussianActor"
+    keep = names[:-1] if sac else names  # SAC's last layer is the log-std
+    dense = [(np.asarray(params[n]["kernel"], np.float32), np.asarray(params[n]["bias"],
+                                                                      np.float32))
+             for n in keep]
+    if len(dense) != len(actor.net_arch) + 1:
+        return None
+    fn = ACTIVATIONS[act_name][1]
+    layers = []
+    for i, layer in enumerate(dense):
+        layers.append(layer)
+        if i < len(dense) - 1:
+            layers.append(fn)
+    return _numpy_layers(model, layers, None, squash=True, rescale=True)
+
+
+def _numpy_layers(model, layers, width, squash, rescale):
     low = model.action_space.low.astype(np.float32)
     high = model.action_space.high.astype(np.float32)
 

@@ -2,9 +2,8 @@
 
 from __future__ import annotations
 
-from agents.learned.activations import torch_activation
-
 from . import config as cfg
+from .backends import activation
 
 
 def make_env(env_id: str, block: dict, seed: int):
@@ -38,7 +37,7 @@ def make_env(env_id: str, block: dict, seed: int):
 def build_policy_kwargs(block: dict) -> dict:
     pk = dict(block.get("policy_kwargs", {}))
     if "activation_fn" in pk:
-        pk["activation_fn"] = torch_activation(pk["activation_fn"])
+        pk["activation_fn"] = activation(pk["activation_fn"], cfg.backend_of(block))
     return pk
 
 
@@ -87,7 +86,7 @@ def action_noise(block: dict):
 
 
 def hyperparameters(algo: str, block: dict) -> dict:
-    names = cfg.hyperparameter_names(algo)
+    names = cfg.hyperparameter_names(algo, cfg.backend_of(block))
     hp = {k: v for k, v in block.items() if k in names}
     noise = action_noise(block)
     if noise is not None:

@@ -18,6 +18,8 @@ import yaml
 from quad_env.registration import unknown_id
 from agents.learned.activations import ACTIVATIONS
 
+from . import backends
+
 ALGOS = ("ppo", "sac", "td3")
 
 # key -> (expected types, meaning); the SB3 hyperparameters are checked against the class
@@ -38,6 +40,7 @@ BLOCK_KEYS = {
     "noise_type": ((str,), "exploration noise of TD3 / SAC actions (rl-zoo's): normal, "
                            "ornstein-uhlenbeck"),
     "noise_std": ((int, float), "std of that noise, in action units"),
+    "backend": ((str,), "the learner library: sb3 (default) or sbx (JAX; sac, td3)"),
 }
 NOISE_TYPES = ("normal", "ornstein-uhlenbeck")  # (agents.training.build.action_noise)
 CURRICULUM_KEYS = {
@@ -53,9 +56,11 @@ EVAL_KEYS = {
 }
 NORMALIZE_KEYS = {"norm_obs": (bool,), "norm_reward": (bool,), "clip_obs": (int, float),
                   "clip_reward": (int, float), "gamma": (float,), "epsilon": (float,)}
-POLICY_KEYS = ("net_arch", "activation_fn", "log_std_init", "ortho_init", "squash_output",
-               "use_expln", "full_std", "share_features_extractor", "n_critics",
-               "optimizer_kwargs", "normalize_images")
+POLICY_KEYS = {"sb3": ("net_arch", "activation_fn", "log_std_init", "ortho_init", "squash_output",
+                       "use_expln", "full_std", "share_features_extractor", "n_critics",
+                       "optimizer_kwargs", "normalize_images"),
+               "sbx": ("net_arch", "activation_fn", "log_std_init", "n_critics", "layer_norm",
+                       "dropout_rate")}
 REQUIRED = ("n_envs", "n_timesteps", "policy")
 # ranges of the SB3 hyperparameters a config sets most: (low, high, low excluded); the type of
 # every hyperparameter is that of its default in the SB3 class (a float also takes an int)
@@ -73,22 +78,29 @@ class ConfigError(ValueError):
     """A config file or override that is not valid; the message names the key and the file."""
 
 
-def algo_class(algo: str):
-    """The SB3 class for an algorithm name."""
-    import stable_baselines3 as sb3
-
+def algo_class(algo: str, backend: str = "sb3"):
+    """The class for an algorithm name (SB3's, or sbx's with backend "sbx")."""
     if algo not in ALGOS:
         raise ConfigError(f"unknown algorithm {algo!r}; expected one of {list(ALGOS)}")
-    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+    try:
+        return backends.algo_class(algo, backend)
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from exc
 
 
-def hyperparameter_names(algo: str) -> set[str]:
-    """Keyword arguments of the SB3 class a config may set (not the ones train.py owns)."""
+def backend_of(block: dict) -> str:
+    return block.get("backend", "sb3")
+
+
+def hyperparameter_names(algo: str, backend: str = "sb3") -> set[str]:
+    """Keyword arguments of the algorithm's class a config may set (not the ones train.py
+    owns)."""
     owned = {"policy", "env", "policy_kwargs", "tensorboard_log", "verbose", "seed", "device",
              "action_noise",
              "_init_setup_model", "replay_buffer_class", "replay_buffer_kwargs",
              "rollout_buffer_class", "rollout_buffer_kwargs", "stats_window_size"}
-    return set(inspect.signature(algo_class(algo).__init__).parameters) - owned - {"self"}
+    params = inspect.signature(algo_class(algo, backend).__init__).parameters
+    return set(params) - owned - {"self"}
 
 
 def default_conf(algo: str) -> Path:
@@ -125,12 +137,13 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
     if not isinstance(block, dict):
         raise ConfigError(f"{where}: block for {env_id!r} must be a mapping")
     block = copy.deepcopy(block)
-    hyper = hyperparameter_names(algo)
+    backend = _check_backend(block, algo, where)
+    hyper = hyperparameter_names(algo, backend)
     for key, value in block.items():
         if key in BLOCK_KEYS:
             _check_type(value, BLOCK_KEYS[key][0], key, where)
         elif key in hyper:
-            block[key] = _check_hyperparameter(algo, key, value, where)
+            block[key] = _check_hyperparameter(algo, key, value, where, backend)
         else:
             raise ConfigError(f"{where}: unknown key {key!r} for {env_id!r}; expected one of "
                               f"{sorted(BLOCK_KEYS)} or a {algo.upper()} hyperparameter "
@@ -164,9 +177,9 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
                                   f"{sorted(NORMALIZE_KEYS)}")
             _check_type(value, NORMALIZE_KEYS[key], f"normalize.{key}", where)
     for key in block.get("policy_kwargs", {}):
-        if key not in POLICY_KEYS:
-            raise ConfigError(f"{where}: unknown key 'policy_kwargs.{key}'; expected one of "
-                              f"{list(POLICY_KEYS)}")
+        if key not in POLICY_KEYS[backend]:
+            raise ConfigError(f"{where}: unknown key 'policy_kwargs.{key}' (backend "
+                              f"{backend}); expected one of {list(POLICY_KEYS[backend])}")
     act = block.get("policy_kwargs", {}).get("activation_fn")
     if act is not None and act not in ACTIVATIONS:
         raise ConfigError(f"{where}: policy_kwargs.activation_fn must be one of "
@@ -174,7 +187,32 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
     return block
 
 
-def _check_hyperparameter(algo: str, key: str, value, where: str):
+def _check_backend(block: dict, algo: str, where: str) -> str:
+    """The block's backend, checked with what it does not offer (sbx: no warm start, no
+    asymmetric policy)."""
+    backend = block.get("backend", "sb3")
+    if backend not in backends.BACKENDS:
+        raise ConfigError(f"{where}: backend must be one of {list(backends.BACKENDS)}, got "
+                          f"{backend!r}")
+    if algo not in backends.ALGOS[backend]:
+        raise ConfigError(f"{where}: backend {backend!r} trains {list(backends.ALGOS[backend])}"
+                          f", not {algo!r}")
+    if backend == "sbx":
+        for key, what in (("pretrain", "the behaviour-cloning warm start (a torch policy)"),):
+            if block.get(key):
+                raise ConfigError(f"{where}: backend 'sbx' does not take {key!r}: {what} "
+                                  f"needs backend 'sb3'")
+        lr = block.get("learning_rate")
+        if algo == "td3" and isinstance(lr, str):  # sbx's TD3 keeps its first rate
+            raise ConfigError(f"{where}: backend 'sbx' trains td3 at a constant learning_rate, "
+                              f"got {lr!r}; a schedule needs backend 'sb3'")
+        if block.get("policy", "MlpPolicy") != "MlpPolicy":
+            raise ConfigError(f"{where}: backend 'sbx' takes policy MlpPolicy, got "
+                              f"{block.get('policy')!r}")
+    return backend
+
+
+def _check_hyperparameter(algo: str, key: str, value, where: str, backend: str = "sb3"):
     """One hyperparameter checked, its type (that of the SB3 default) and range (RANGES);
     returns it (an integral float as an int where an int is expected)."""
     if key == "train_freq":  # an int, or [n, "step" | "episode"]
@@ -194,7 +232,7 @@ def _check_hyperparameter(algo: str, key: str, value, where: str):
     if isinstance(value, dict | list):
         raise ConfigError(f"{where}: hyperparameter {key!r} must be a plain value, got "
                           f"{value!r}")
-    default = inspect.signature(algo_class(algo).__init__).parameters[key].default
+    default = inspect.signature(algo_class(algo, backend).__init__).parameters[key].default
     # a str default ("auto") also takes a number (SAC's ent_coef, target_entropy)
     kinds = {bool: (bool,), int: (int,), float: (int, float), str: (str, int, float)}
     want = kinds.get(type(default))

@@ -1,10 +1,13 @@
-"""The cost of one SB3 gradient step (SAC, TD3) by network size, batch and optimiser.
+"""The cost of one gradient step (SAC, TD3) by backend (SB3 on torch, sbx on JAX), network
+size, batch and optimiser.
 
-Usage: python benchmarks/profiling/profile_gradient_step.py [--steps 300]
+Usage: python benchmarks/profiling/profile_gradient_step.py [--steps 400] [--per-call 4]
 
-Each row: `model.train(gradient_steps=N)` on a replay buffer of random transitions of the
-Hover observation's size (30 values, 4 actions), one torch thread, what the learner pays per
-update whatever the env. Prints a Markdown table with the command.
+Each row: `model.train(gradient_steps=k)` called steps / k times, as training calls it once
+per vector step (k: `--per-call`, the recipes' `gradient_steps`), on a replay buffer of random
+transitions of the Hover observation's size (30 values, 4 actions); one torch / XLA thread;
+what the learner pays per update whatever the env. sbx rows (the `sbx` extra) are timed after
+a first call compiles them. Prints a Markdown table with the command.
 """
 
 from __future__ import annotations
@@ -15,15 +18,17 @@ import time
 import gymnasium as gym
 import numpy as np
 
-CASES = [  # (algo, net_arch, batch, optimizer_kwargs)
-    ("sac", [256, 256], 256, {}),
-    ("sac", [64, 64], 256, {}),
-    ("sac", [64, 64], 256, {"fused": True}),
-    ("sac", [64, 64], 64, {"fused": True}),
-    ("sac", [32, 32], 64, {"fused": True}),
-    ("td3", [64, 64], 256, {}),
-    ("td3", [64, 64], 256, {"fused": True}),
-    ("td3", [64, 64], 128, {"fused": True}),
+CASES = [  # (backend, algo, net_arch, batch, optimizer_kwargs)
+    ("sb3", "sac", [256, 256], 256, {}),
+    ("sb3", "sac", [64, 64], 256, {}),
+    ("sb3", "sac", [64, 64], 256, {"fused": True}),
+    ("sb3", "sac", [32, 32], 64, {"fused": True}),
+    ("sb3", "td3", [64, 64], 256, {}),
+    ("sb3", "td3", [64, 64], 256, {"fused": True}),
+    ("sbx", "sac", [256, 256], 256, {}),
+    ("sbx", "sac", [64, 64], 256, {}),
+    ("sbx", "sac", [32, 32], 64, {}),
+    ("sbx", "td3", [64, 64], 256, {}),
 ]
 
 
@@ -40,28 +45,41 @@ class RandomEnv(gym.Env):
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--steps", type=int, default=300, help="gradient steps per row")
+    ap.add_argument("--steps", type=int, default=400, help="gradient steps per row")
+    ap.add_argument("--per-call", type=int, default=4, help="gradient steps per train() call")
     a = ap.parse_args()
     import torch
-    from stable_baselines3 import SAC, TD3
     from stable_baselines3.common.logger import configure
     from stable_baselines3.common.vec_env import DummyVecEnv
 
+    from agents.training.backends import algo_class
+    from quad_env.extras import installed
+
     torch.set_num_threads(1)
-    print(f"# one SB3 gradient step, one torch thread; `python "
-          f"benchmarks/profiling/profile_gradient_step.py --steps {a.steps}`")
-    print("| algo | net | batch | Adam | ms per gradient step |\n|---|---|---:|---|---:|")
-    for algo, arch, batch, opt in CASES:
-        klass = {"sac": SAC, "td3": TD3}[algo]
-        model = klass("MlpPolicy", DummyVecEnv([RandomEnv]), batch_size=batch,
-                      learning_starts=0, device="cpu",
-                      policy_kwargs={"net_arch": arch, "optimizer_kwargs": opt})
+    print(f"# one gradient step, one torch / XLA thread; `python "
+          f"benchmarks/profiling/profile_gradient_step.py --steps {a.steps} --per-call "
+          f"{a.per_call}`")
+    print("| backend | algo | net | batch | Adam | ms per gradient step |\n"
+          "|---|---|---|---:|---|---:|")
+    for backend, algo, arch, batch, opt in CASES:
+        if backend == "sbx" and not installed("sbx"):
+            continue
+        pk = {"net_arch": arch}
+        if opt:
+            pk["optimizer_kwargs"] = opt
+        model = algo_class(algo, backend)("MlpPolicy", DummyVecEnv([RandomEnv]),
+                                          batch_size=batch, learning_starts=0, device="cpu",
+                                          policy_kwargs=pk)
         model.set_logger(configure(None, []))
         model.learn(1000)
+        model.train(gradient_steps=a.per_call, batch_size=batch)  # (sbx: compiles)
+        calls = max(a.steps // a.per_call, 1)
         t0 = time.perf_counter()
-        model.train(gradient_steps=a.steps, batch_size=batch)
-        ms = (time.perf_counter() - t0) / a.steps * 1e3
-        print(f"| {algo} | {arch} | {batch} | {'fused' if opt else 'default'} | {ms:.2f} |")
+        for _ in range(calls):
+            model.train(gradient_steps=a.per_call, batch_size=batch)
+        ms = (time.perf_counter() - t0) / (calls * a.per_call) * 1e3
+        print(f"| {backend} | {algo} | {arch} | {batch} | "
+              f"{'fused' if opt else 'default'} | {ms:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

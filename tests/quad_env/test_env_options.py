@@ -132,10 +132,10 @@ def test_max_yaw_err_deg_ends_the_episode_as_a_crash_beyond_the_bound():
         env.reset(seed=0)
         for k in range(1000):
             obs, r, te, tr, info = env.step(spin)
+            ends[bound] = (k, te, info)
             if te:
                 break
             assert bound is None or abs(np.degrees(info["yaw_err"])) <= bound
-        ends[bound] = (k, te, info)
     for bound in (20.0, 40.0):
         k, te, info = ends[bound]
         assert te and info["crashed"] and bound < abs(np.degrees(info["yaw_err"])) < bound + 5

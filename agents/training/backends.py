@@ -1,0 +1,43 @@
+"""The learner libraries a config trains with: SB3 on torch (the default) or sbx, the SB3 team's
+JAX port with the same API (the `sbx` extra). One place names each class and activation."""
+
+from __future__ import annotations
+
+import os
+
+from quad_env.extras import require
+
+from agents.learned.activations import ACTIVATIONS
+
+BACKENDS = ("sb3", "sbx")
+ALGOS = {"sb3": ("ppo", "sac", "td3"), "sbx": ("sac", "td3")}
+# XLA on one CPU thread, as torch.set_num_threads(1): small MLPs gain nothing from more
+XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+
+
+def algo_class(algo: str, backend: str = "sb3"):
+    """The class that trains `algo` with `backend` (ValueError for a pair not offered)."""
+    if backend not in BACKENDS:
+        raise ValueError(f"unknown backend {backend!r}; expected one of {list(BACKENDS)}")
+    if algo not in ALGOS[backend]:
+        raise ValueError(f"backend {backend!r} offers {list(ALGOS[backend])}, not {algo!r}")
+    if backend == "sbx":
+        require("sbx", "backend sbx")
+        os.environ.setdefault("XLA_FLAGS", XLA_ONE_THREAD)  # read when jax first loads
+        import sbx
+
+        return {"sac": sbx.SAC, "td3": sbx.TD3}[algo]
+    import stable_baselines3 as sb3
+
+    return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]
+
+
+def activation(name: str, backend: str = "sb3"):
+    """A config's activation name as the backend takes it: a torch.nn class or a flax function."""
+    if backend == "sbx":
+        import flax.linen as nn
+
+        return getattr(nn, name)  # (flax names them as the configs do)
+    import torch
+
+    return getattr(torch.nn, ACTIVATIONS[name][0])
