@@ -14,6 +14,7 @@ from __future__ import annotations
 import inspect
 import os
 import platform
+from importlib import metadata
 import subprocess
 from pathlib import Path
 
@@ -47,9 +48,15 @@ def versions() -> dict:
     import stable_baselines3
     import torch
 
-    return {"python": platform.python_version(), "numpy": np.__version__,
-            "gymnasium": gymnasium.__version__, "stable_baselines3": stable_baselines3.__version__,
-            "torch": torch.__version__, "machine": f"{platform.machine()} {platform.system()}",
+    out = {"python": platform.python_version(), "numpy": np.__version__,
+           "gymnasium": gymnasium.__version__, "stable_baselines3": stable_baselines3.__version__,
+           "torch": torch.__version__}
+    for dist in ("sbx-rl", "jax"):  # the sbx backend's, where installed
+        try:
+            out[dist] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            pass
+    return {**out, "machine": f"{platform.machine()} {platform.system()}",
             "cpus": os.cpu_count()}
 
 

@@ -1,12 +1,12 @@
 """Training benchmark: the README's training command per algorithm x task x seed, against the
 targets of the training issue.
 
-Usage: python benchmarks/learning/bench_training.py [--algos ppo sac]
+Usage: python benchmarks/learning/bench_training.py [--algos ppo sac td3]
        [--tasks Hover Circle Maneuver]
            [--seeds 0 1 2] [--train] [--runs runs/bench] [--episodes 50]
 
-Seed 0 is the shipped policy (`policies/<algo>/<env>`, trained by exactly that command). Other
-seeds are run folders `<runs>/<algo>_<task>_s<seed>`; with `--train` a missing one is trained
+Seed 0 is the shipped policy (`policies/<algo>/<env>`, trained by exactly that command; TD3
+ships none). Other seeds are run folders `<runs>/<algo>_<task>_s<seed>`; with `--train` a missing one is trained
 first with the README's command (`python train.py --algo A --env E --seed S --run-dir F`), one
 at a time. Every run is then evaluated on seeded episodes (the envs' own success definition):
 50 per profile, 100 for the Maneuver (the issue's numbers), seeds 1000 on; the feedback
@@ -42,13 +42,16 @@ POLICY_DIR = ROOT / "policies"  # this checkout's (the import may resolve to ano
 TASKS = ("Hover", "Circle", "Maneuver")
 FEEDBACK = "feedback"  # a bound: at least the feedback baseline's rate on the same episodes
 # (algo, task) -> (median wall-clock bound [min], nominal bound, perturbed bound); None: none
+# (the off-policy issue's: SAC and TD3 from scratch, Hover in 3 min, SAC Circle in 15)
 TARGETS = {("ppo", "Hover"): (0.75, 0.95, 0.95), ("ppo", "Circle"): (4, 0.95, 0.95),
-           ("ppo", "Maneuver"): (20, 0.90, FEEDBACK), ("sac", "Hover"): (5, 0.95, 0.95),
-           ("sac", "Circle"): (20, 0.95, 0.95), ("sac", "Maneuver"): (None, None, FEEDBACK)}
+           ("ppo", "Maneuver"): (20, 0.90, FEEDBACK), ("sac", "Hover"): (3, 0.95, 0.95),
+           ("sac", "Circle"): (15, 0.95, 0.95), ("sac", "Maneuver"): (None, None, FEEDBACK),
+           ("td3", "Hover"): (3, 0.95, 0.95)}
 
 
 def run_folder(algo: str, task: str, seed: int, runs: Path) -> Path:
-    if seed == 0:
+    """Seed 0 is the shipped policy where the algorithm ships one (TD3 does not)."""
+    if seed == 0 and algo != "td3":
         return POLICY_DIR / algo / f"{task}-v{VERSION}"
     return runs / f"{algo}_{task}_s{seed}"
 
@@ -68,7 +71,7 @@ def rates(agent, env_id: str, episodes: int, seed: int) -> list[float]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--algos", nargs="+", default=["ppo", "sac"], choices=["ppo", "sac"])
+    ap.add_argument("--algos", nargs="+", default=["ppo", "sac"], choices=["ppo", "sac", "td3"])
     ap.add_argument("--tasks", nargs="+", default=list(TASKS), choices=TASKS)
     ap.add_argument("--seeds", nargs="+", type=int, default=[0, 1, 2])
     ap.add_argument("--runs", type=Path, default=ROOT / "runs" / "bench",
@@ -117,7 +120,7 @@ def main() -> None:
           "perturbed | target (nominal / perturbed) | met |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---|")
     for (algo, task), r in summary.items():
-        minutes, s_nom, s_per = TARGETS[(algo, task)]
+        minutes, s_nom, s_per = TARGETS.get((algo, task), (None, None, None))
         s_per_v = feedback[task][1] if s_per == FEEDBACK else s_per
         ok = ((minutes is None or np.median(r[:, 0]) <= minutes)
               and (s_nom is None or r[:, 1].min() >= s_nom)
