@@ -7,11 +7,11 @@ Usage: python benchmarks/learning/bench_training.py [--algos ppo sac td3]
 
 Seed 0 is the shipped policy (`policies/<algo>/<env>`, trained by exactly that command; TD3
 ships none). Other seeds are run folders `<runs>/<algo>_<task>_s<seed>`; with `--train` a
-missing one is trained first with the README's command (`python train.py --algo A --env E
---seed S --run-dir F`), one at a time. Every run is then evaluated on seeded episodes (the envs' own success definition):
-50 per profile, 100 for the Maneuver (the issue's numbers), seeds 1000 on; the feedback
-baseline flies the same episodes. It prints one row per run, then the medians and worst seeds
-against the targets, and copies each run's small files (config.yaml, meta.json,
+missing one is trained first with the README's command (`python train.py --algo A --env E --seed
+S --run-dir F`), one at a time. Every run is then evaluated on seeded episodes (the envs' own
+success definition): 50 per profile, 100 for the Maneuver (the issue's numbers), seeds 1000 on;
+the feedback baseline flies the same episodes. It prints one row per run, then the medians and
+worst seeds against the targets, and copies each run's small files (config.yaml, meta.json,
 evaluations.csv) to docs/training_runs/ for the learning curves
 (`benchmarks/learning/plot_training.py`).
 Wall-clock is what train.py recorded: RL training plus a warm start's, without process start.
