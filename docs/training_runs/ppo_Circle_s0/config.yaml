@@ -34,6 +34,8 @@ config:
     random_start_time: false
     start_spread: 1.5
     heading_weight: 1.0
+    max_pos_err: 1.0
+    max_yaw_err_deg: 60
   eval:
     freq: 500000
     n_episodes: 32
@@ -59,6 +61,7 @@ env:
     action_history: 0
     privileged_obs: false
     max_pos_err: null
+    max_yaw_err_deg: null
     position_weight: 1.0
     velocity_weight: 0.3
     heading_weight: 0.4
