@@ -54,8 +54,7 @@ def test_configs_name_a_backend_and_what_it_does_not_take_is_refused(tmp_path):
 
 @pytest.mark.extra("sbx")
 @pytest.mark.slow
-@pytest.mark.parametrize("algo", ["sac", "td3"])
-def test_sbx_trains_resumes_loads_and_acts_as_its_own_predict(tmp_path, algo):
+def test_sbx_trains_resumes_loads_and_acts_as_its_own_predict(tmp_path, algo="sac"):
     conf = _conf(tmp_path, algo)
     run = tmp_path / "run"
     r = in_process("train.py", "--algo", algo, "--env", HOVER, "--conf", str(conf),
@@ -77,3 +76,18 @@ def test_sbx_trains_resumes_loads_and_acts_as_its_own_predict(tmp_path, algo):
     np.testing.assert_allclose(agent._actor(x), want, atol=1e-5)
     res = run_episodes(agent, HOVER, 2, profile="perturbed", seed=0)
     assert len(res.episodes) == 2
+
+
+@pytest.mark.extra("sbx")
+@pytest.mark.parametrize("activation", ["tanh", "relu", "elu"])
+def test_the_numpy_actor_of_sbx_td3_is_its_deterministic_action(activation):
+    from agents.learned.numpy_actor import numpy_actor
+    from agents.training.backends import activation as act, algo_class
+    from quad_env.envs.sb3 import SB3VecEnv
+
+    env = SB3VecEnv.make(HOVER, 2)
+    model = algo_class("td3", "sbx")("MlpPolicy", env, seed=1, policy_kwargs={
+        "net_arch": [16, 8], "activation_fn": act(activation, "sbx")})
+    x = np.random.default_rng(0).normal(size=(9, 30)).astype(np.float32) * 2
+    want, _ = model.predict(x, deterministic=True)
+    np.testing.assert_allclose(numpy_actor(model)(x), want, atol=1e-5)

@@ -26,7 +26,7 @@ TINY = {
             "eval.n_episodes=2", "eval.freq=256", "checkpoint_freq=256"],
     "sac": ["n_envs=4", "learning_starts=64", "batch_size=64", "buffer_size=2000",
             "max_episode_steps=100", "eval.n_episodes=2", "eval.freq=256",
-            "checkpoint_freq=256", "pretrain.timesteps=2000", "pretrain.epochs=1"],
+            "checkpoint_freq=256"],
 }
 
 

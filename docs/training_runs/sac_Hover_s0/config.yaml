@@ -5,43 +5,48 @@ conf_file: configs/sac.yaml
 overrides: {}
 config:
   policy: MlpPolicy
+  backend: sbx
   n_envs: 16
   normalize:
     norm_obs: true
     norm_reward: false
     clip_obs: 10.0
-  learning_rate: 1.0e-05
-  buffer_size: 1000000
-  learning_starts: 0
+  n_timesteps: 300000
+  learning_rate: 0.0003
+  buffer_size: 300000
+  learning_starts: 10000
   batch_size: 256
   tau: 0.005
   gamma: 0.99
   train_freq: 1
-  gradient_steps: 2
-  ent_coef: auto_0.01
+  gradient_steps: 8
+  ent_coef: auto_0.05
+  target_entropy: -6.0
   policy_kwargs:
     net_arch:
-    - 128
-    - 128
-    activation_fn: relu
-    log_std_init: -3.0
+    - 64
+    - 64
+    activation_fn: tanh
+    layer_norm: true
+  max_episode_steps: 500
   env_kwargs:
     profile: perturbed
+    max_pos_err: 1.0
+  curriculum:
+    every: 100000
+    factors:
+      position_weight: 1.2
+      heading_weight: 1.3
+    caps:
+      position_weight: 3.0
+      heading_weight: 2.0
   eval:
-    freq: 10000
+    freq: 50000
     n_episodes: 16
     profiles:
     - nominal
     - perturbed
-  target_entropy: -6.0
-  n_timesteps: 20000
-  max_episode_steps: 500
-  pretrain:
-    agent: feedback
-    timesteps: 300000.0
-    epochs: 10
-    action_noise: 0.03
-  checkpoint_freq: 10000
+  checkpoint_freq: 100000
 env:
   defaults:
     vehicle: ae352
@@ -58,6 +63,7 @@ env:
     action_history: 0
     privileged_obs: false
     max_pos_err: null
+    max_yaw_err_deg: null
     position_weight: 1.0
     velocity_weight: 0.3
     heading_weight: 0.4
