@@ -57,6 +57,12 @@ def parse(argv):
     a = p.parse_args(argv)
     if a.resume is None and (a.algo is None or a.env is None):
         p.error("--algo and --env are required (or --resume RUN_DIR)")
+    if a.resume is not None:  # a run goes on with its own config
+        given = [f for f, v in (("--algo", a.algo), ("--env", a.env), ("--conf", a.conf),
+                                ("--set", a.set), ("--backend", a.backend)) if v]
+        if given:
+            p.error(f"--resume continues the run's own config; {', '.join(given)} "
+                    f"{'is' if len(given) == 1 else 'are'} for a new run")
     if a.threads < 1:
         p.error(f"--threads must be >= 1, got {a.threads}")
     return a

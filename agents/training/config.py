@@ -189,7 +189,7 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
 
 def _check_backend(block: dict, algo: str, where: str) -> str:
     """The block's backend, checked with what it does not offer (sbx: no warm start, no
-    asymmetric policy)."""
+    asymmetric policy, no TD3 schedule; torch's policy options by POLICY_KEYS)."""
     backend = block.get("backend", "sb3")
     if backend not in backends.BACKENDS:
         raise ConfigError(f"{where}: backend must be one of {list(backends.BACKENDS)}, got "
@@ -198,10 +198,10 @@ def _check_backend(block: dict, algo: str, where: str) -> str:
         raise ConfigError(f"{where}: backend {backend!r} trains {list(backends.ALGOS[backend])}"
                           f", not {algo!r}")
     if backend == "sbx":
-        for key, what in (("pretrain", "the behaviour-cloning warm start (a torch policy)"),):
-            if block.get(key):
-                raise ConfigError(f"{where}: backend 'sbx' does not take {key!r}: {what} "
-                                  f"needs backend 'sb3'")
+        if block.get("pretrain"):
+            raise ConfigError(f"{where}: backend 'sbx' does not take 'pretrain': the "
+                              f"behaviour-cloning warm start (a torch policy) needs backend "
+                              f"'sb3'")
         lr = block.get("learning_rate")
         if algo == "td3" and isinstance(lr, str):  # sbx's TD3 keeps its first rate
             raise ConfigError(f"{where}: backend 'sbx' trains td3 at a constant learning_rate, "

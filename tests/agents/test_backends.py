@@ -50,6 +50,9 @@ def test_configs_name_a_backend_and_what_it_does_not_take_is_refused(tmp_path):
     r = in_process("train.py", "--algo", "ppo", "--env", HOVER, "--backend", "sbx",
                    "--run-dir", str(tmp_path / "ppo"))
     assert r.returncode == 2 and "not 'ppo'" in r.stderr, r.stderr
+    # a resumed run keeps its backend: the flag is refused there, not ignored
+    r = in_process("train.py", "--resume", str(tmp_path / "ppo"), "--backend", "sbx")
+    assert r.returncode == 2 and "--backend is for a new run" in r.stderr, r.stderr
 
 
 @pytest.mark.extra("sbx")
