@@ -94,3 +94,15 @@ def test_the_numpy_actor_of_sbx_td3_is_its_deterministic_action(activation):
     x = np.random.default_rng(0).normal(size=(9, 30)).astype(np.float32) * 2
     want, _ = model.predict(x, deterministic=True)
     np.testing.assert_allclose(numpy_actor(model)(x), want, atol=1e-5)
+
+
+def test_a_shipped_sbx_policy_without_the_extra_names_it(monkeypatch):
+    import quad_env.extras as extras
+    from agents.learned.agent import AgentLoadError
+    from agents.loading import load_agent
+
+    real = extras.installed
+    monkeypatch.setattr(extras, "installed",
+                        lambda m: m not in ("sbx", "jax", "flax") and real(m))
+    with pytest.raises(AgentLoadError, match=re.escape('pip install "quad_env[sbx]"')):
+        load_agent("sac", HOVER)  # the shipped SAC Hover policy trains on sbx
