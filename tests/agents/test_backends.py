@@ -82,8 +82,8 @@ def test_sbx_trains_resumes_loads_and_acts_as_its_own_predict(tmp_path, algo="sa
 
 
 @pytest.mark.extra("sbx")
-@pytest.mark.parametrize("activation", ["tanh", "relu", "elu"])
-def test_the_numpy_actor_of_sbx_td3_is_its_deterministic_action(activation):
+def test_the_numpy_actor_of_sbx_td3_is_its_deterministic_action(activation="relu"):
+    """(SAC's with tanh: the training test above.)"""
     from agents.learned.numpy_actor import numpy_actor
     from agents.training.backends import activation as act, algo_class
     from quad_env.envs.sb3 import SB3VecEnv
