@@ -68,7 +68,7 @@ class LearnedAgent:
     def load(cls, path: str | Path, env_id: str | None = None, name: str | None = None,
              prefer_best: bool = True) -> LearnedAgent:
         """From a run folder or a model .zip; `env_id` given: refuse a model for another env."""
-        from agents.training.config import ALGOS, algo_class
+        from agents.training.config import ALGOS, algo_class, backend_of
 
         model_path, run_dir = runs.model_location(Path(path), prefer_best)
         if not model_path.is_file():
@@ -79,7 +79,7 @@ class LearnedAgent:
         if env_id is not None and trained_for is not None and trained_for != env_id:
             raise AgentLoadError(f"{model_path} was trained for {trained_for!r}, not {env_id!r}")
         algos = [conf["algo"]] if "algo" in conf else list(ALGOS)
-        backend = (conf.get("config") or {}).get("backend", "sb3")
+        backend = backend_of(conf.get("config") or {})
         if not zipfile.is_zipfile(model_path):
             raise AgentLoadError(f"{model_path} is not a valid SB3 model file (not a zip)")
         model, errors = None, []

@@ -79,7 +79,7 @@ def _sbx_actor(model):
     out = np.asarray(actor.activation_fn(probe))
     act_name = next((k for k, (_, f) in ACTIVATIONS.items()
                      if np.allclose(out, f(probe), atol=1e-6)), None)
-    if sorted(params) != sorted(names) or act_name not in ACTIVATIONS:
+    if set(params) != set(names) or act_name is None:
         return None
     sac = type(actor).__name__ == "SquashedGaussianActor"
     keep = names[:-1] if sac else names  # SAC's last layer is the log-std

@@ -15,12 +15,17 @@ ALGOS = {"sb3": ("ppo", "sac", "td3"), "sbx": ("sac", "td3")}
 XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
 
 
+def check(algo: str, backend: str) -> None:
+    """ValueError for a backend not offered, or one that does not train `algo`."""
+    if backend not in BACKENDS:
+        raise ValueError(f"backend must be one of {list(BACKENDS)}, got {backend!r}")
+    if algo not in ALGOS[backend]:
+        raise ValueError(f"backend {backend!r} trains {list(ALGOS[backend])}, not {algo!r}")
+
+
 def algo_class(algo: str, backend: str = "sb3"):
     """The class that trains `algo` with `backend` (ValueError for a pair not offered)."""
-    if backend not in BACKENDS:
-        raise ValueError(f"unknown backend {backend!r}; expected one of {list(BACKENDS)}")
-    if algo not in ALGOS[backend]:
-        raise ValueError(f"backend {backend!r} offers {list(ALGOS[backend])}, not {algo!r}")
+    check(algo, backend)
     if backend == "sbx":
         require("sbx", "backend sbx")
         os.environ.setdefault("XLA_FLAGS", XLA_ONE_THREAD)  # read when jax first loads

@@ -190,13 +190,11 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
 def _check_backend(block: dict, algo: str, where: str) -> str:
     """The block's backend, checked with what it does not offer (sbx: no warm start, no
     asymmetric policy, no TD3 schedule; torch's policy options by POLICY_KEYS)."""
-    backend = block.get("backend", "sb3")
-    if backend not in backends.BACKENDS:
-        raise ConfigError(f"{where}: backend must be one of {list(backends.BACKENDS)}, got "
-                          f"{backend!r}")
-    if algo not in backends.ALGOS[backend]:
-        raise ConfigError(f"{where}: backend {backend!r} trains {list(backends.ALGOS[backend])}"
-                          f", not {algo!r}")
+    backend = backend_of(block)
+    try:
+        backends.check(algo, backend)
+    except ValueError as exc:
+        raise ConfigError(f"{where}: {exc}") from exc
     if backend == "sbx":
         if block.get("pretrain"):
             raise ConfigError(f"{where}: backend 'sbx' does not take 'pretrain': the "
