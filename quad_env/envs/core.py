@@ -103,6 +103,9 @@ class QuadCore:
         self.params = vehicles.get(vehicle)
         self.profile: Profile = resolve(profile, profile_overrides)
         control_hz = arguments.number("control_hz", control_hz, low=0.0, low_open=True)
+        if not np.isfinite(1.0 / control_hz):  # a denormal rate: no finite time step
+            raise ValueError(f"control_hz must give a finite time step 1 / control_hz, got "
+                             f"{control_hz!r}")
         if action_type not in ("normalized", "rotor_speed"):
             raise ValueError(f"action_type must be 'normalized' or 'rotor_speed', got "
                              f"{action_type!r}")

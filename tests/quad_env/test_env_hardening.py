@@ -12,7 +12,7 @@ from pathlib import Path
 import gymnasium as gym
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import example, HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import quad_env
@@ -75,6 +75,7 @@ KEYWORDS = {
 
 @SETTINGS
 @given(st.sampled_from(sorted(KEYWORDS)).flatmap(lambda k: st.tuples(st.just(k), KEYWORDS[k])))
+@example(("control_hz", 2.225073858507e-311))  # denormal: 1 / control_hz overflows to inf
 def test_constructor_keywords_work_or_raise_naming_the_argument(item):
     key, value = item
     try:
