@@ -5,28 +5,10 @@ from __future__ import annotations
 import numpy as np
 
 from quad_env.envs import layout as L
+from quad_env.envs.estimate import steady_kalman_gain
 
 from .base import AnalyticAgent
 from .flatness import flat_inputs, rotor_speeds_for, vee
-
-def steady_kalman_gain(dt: float, sigma_p: float, sigma_v: float, sigma_a: float,
-                       sigma_d: float, iterations: int = 2000) -> np.ndarray:
-    """Steady-state Kalman gain (3, 2) of one axis with states [position error, velocity error,
-    disturbance acceleration], measured position and velocity errors [m, m/s] with noise
-    sigma_p, sigma_v, input-acceleration noise sigma_a [m/s^2] and a random-walk disturbance
-    of sigma_d [m/s^2 per sqrt(s)]."""
-    a = np.array([[1.0, dt, 0.5 * dt**2], [0.0, 1.0, dt], [0.0, 0.0, 1.0]])
-    h = np.array([[1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-    g = np.array([0.5 * dt**2, dt, 0.0])
-    q = np.outer(g, g) * sigma_a**2 + np.diag([0.0, 0.0, sigma_d**2 * dt])
-    r = np.diag([sigma_p**2, sigma_v**2])
-    p = np.eye(3)
-    for _ in range(iterations):
-        p = a @ p @ a.T + q
-        k = p @ h.T @ np.linalg.inv(h @ p @ h.T + r)
-        p = (np.eye(3) - k @ h) @ p
-    return k
-
 
 class FeedbackAgent(AnalyticAgent):
     """Feed-forward plus the geometric SE(3) tracking controller of Lee, Leok and McClamroch

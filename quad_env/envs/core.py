@@ -17,7 +17,7 @@ from .. import arguments, compilation, dynamics, threads, vehicles
 from ..dynamics.layout import L_DECAY, L_PARAM, LANES, PARAM_DIM
 from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
-from . import kernels
+from . import estimate, kernels
 from . import layout as L
 from .observation import ERR_AVG_TAU, obs_low
 from .profiles import Profile, resolve
@@ -31,7 +31,7 @@ RESET_BLOCK = 16  # reset draws (layout.DRAW_*) in blocks of this many resets pe
 MAX_START_SPREAD = 10.0  # start offsets up to 10x the task's (tilts of +/-100 deg)
 MAX_ACTION_HISTORY = 256
 # keyword arguments that change what a policy observes (an evaluation must pass them too) ...
-OBSERVATION_OPTIONS = ("action_history", "privileged_obs")
+OBSERVATION_OPTIONS = ("action_history", "filtered_obs", "privileged_obs")
 # ... and those that only shape training episodes: their starts, ends and reward
 TRAINING_OPTIONS = ("start_spread", "random_start_time", "start_ranges", "guided_start_fraction",
                     "max_pos_err", "max_yaw_err_deg", "heading_reward", *L.REWARD_WEIGHTS)
@@ -83,7 +83,8 @@ class QuadCore:
                  integrator: str = "rk4", action_type: str = "normalized",
                  random_start_time: bool = False, start_spread: float | None = None,
                  start_ranges: dict | None = None, guided_start_fraction: float = 0.0,
-                 action_history: int = 0, privileged_obs: bool = False,
+                 action_history: int = 0, filtered_obs: bool = False,
+                 privileged_obs: bool = False,
                  max_pos_err: float | None = None, max_yaw_err_deg: float | None = None,
                  position_weight: float = DEFAULT_WEIGHTS["position_weight"],
                  velocity_weight: float = DEFAULT_WEIGHTS["velocity_weight"],
@@ -122,6 +123,7 @@ class QuadCore:
             "guided_start_fraction", guided_start_fraction, low=0.0, high=1.0)
         self.action_history = arguments.number("action_history", action_history, low=0,
                                                high=MAX_ACTION_HISTORY, integer=True)
+        self.filtered_obs = arguments.flag("filtered_obs", filtered_obs)
         self.privileged_obs = arguments.flag("privileged_obs", privileged_obs)
         self.max_pos_err = (None if max_pos_err is None else arguments.number(
             "max_pos_err", max_pos_err, low=0.0, low_open=True))
@@ -235,7 +237,13 @@ class QuadCore:
         ec[L.E_MAX_POS_ERR] = self.max_pos_err or 0.0
         ec[L.E_MAX_YAW_ERR] = np.deg2rad(self.max_yaw_err_deg or 0.0)
         ec[L.E_ACT_HIST] = self.action_history
-        ec[L.E_OBS_ACT_HIST] = self.obs_dim - self.privileged_dim - 4 * self.action_history
+        filtered_dim = L.FILTERED_DIM if self.filtered_obs else 0
+        ec[L.E_OBS_ACT_HIST] = (self.obs_dim - self.privileged_dim - filtered_dim
+                                - 4 * self.action_history)
+        ec[L.E_FILTERED] = self.filtered_obs
+        ec[L.E_OBS_FILTERED] = self.obs_dim - self.privileged_dim - filtered_dim
+        if self.filtered_obs:
+            estimate.write_constants(ec, self.dt, prof, self.params)
         ec[L.E_PRIVILEGED] = self.privileged_obs
         ec[L.E_OBS_PRIVILEGED] = self.obs_dim - self.privileged_dim
         return ec
@@ -384,7 +392,7 @@ class QuadCore:
     # ---- spaces ------------------------------------------------------------------------------
     def obs_low(self) -> np.ndarray:
         """Lower bounds of the observation (the upper bounds are their negatives)."""
-        return obs_low(self.task, self.action_history, self.privileged_obs)
+        return obs_low(self.task, self.action_history, self.privileged_obs, self.filtered_obs)
 
     def action_bounds(self) -> tuple[float, float]:
         return (-1.0, 1.0) if self.action_type == "normalized" else (0.0, self.w_max)

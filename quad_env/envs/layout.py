@@ -23,7 +23,13 @@ EP_ACC = 19  # 19:23 the task's accumulators (quad_env.tasks.checks A_*)
 # 23:30 the episode's parameter mismatch, relative: mass, Ixx, Iyy, Izz, k_t, k_m, motor tau
 EP_MISMATCH = EP_ACC + A_DIM
 MISMATCH_DIM = 7
-EP_ACT_HIST = EP_MISMATCH + MISMATCH_DIM  # then the last k actions, newest first (4 k values)
+# the filter of the filtered observation (`estimate`): estimated position 0:3 and velocity
+# 3:6, world; disturbance acceleration 6:9; the nominal thrust acceleration at the last
+# observation 9:12 (the prediction's input)
+EP_FILT = EP_MISMATCH + MISMATCH_DIM
+FILT_POS, FILT_VEL, FILT_DIST, FILT_ACC = 0, 3, 6, 9
+FILT_STATE_DIM = 12
+EP_ACT_HIST = EP_FILT + FILT_STATE_DIM  # then the last k actions, newest first (4 k values)
 EP_DIM = EP_ACT_HIST  # without an action history
 
 # ---- per-step noise (N, NOISE_BLOCK, NOISE_DIM) standard normal, one row per step
@@ -64,11 +70,14 @@ OBS_ERR_AVG = 27  # 27:30 recent mean of the observed position error [m]
 OBS_BASE_DIM = 30
 # per preview time: reference minus own position 0:3, velocity 3:6, sin and cos of the yaw 6:8
 OBS_PREVIEW_DIM = 8
-# Options at the end of the observation: the action history (4 k values, newest first), then
-# the privileged block (for critics): true position error 0:3, true velocity error 3:6, true
-# body rates 6:9, disturbance force (wind and gust, world) 9:12, the parameter mismatch 12:19.
+# Options at the end of the observation: the action history (4 k values, newest first), the
+# filtered block (estimated position error 0:3, velocity error 3:6, disturbance acceleration
+# 6:9), then the privileged block (for critics): true position error 0:3, true velocity
+# error 3:6, true body rates 6:9, disturbance force (wind and gust, world) 9:12, the parameter
+# mismatch 12:19.
 PRIV_POS_ERR, PRIV_VEL_ERR, PRIV_RATES, PRIV_FORCE, PRIV_MISMATCH = 0, 3, 6, 9, 12
 PRIVILEGED_DIM = PRIV_MISMATCH + MISMATCH_DIM
+FILTERED_DIM = 9
 
 # ---- reference tables (1 + previews, K, REF_DIM): row k = the reference at t = k dt (+ h)
 REF_POS, REF_VEL, REF_YAW, REF_PHASE, REF_COS, REF_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
@@ -103,12 +112,15 @@ INFO_ROW = {k: j for keys in (FLOAT_KEYS, INT_KEYS, BOOL_KEYS) for j, k in enume
 # E_MAX_STEPS: the vector env's time limit (0: none)
 E_WEIGHTS = 22  # 22:29 the reward weights, in REWARD_WEIGHTS order
 (E_MAX_POS_ERR, E_ACT_HIST, E_OBS_ACT_HIST, E_PRIVILEGED, E_OBS_PRIVILEGED,
- E_R_MAX, E_HEAD_COSINE, E_MAX_YAW_ERR) = range(29, 37)
-E_DIM = 37  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
+ E_R_MAX, E_HEAD_COSINE, E_MAX_YAW_ERR, E_FILTERED, E_OBS_FILTERED, E_FILT_KT_M,
+ E_GRAVITY) = range(29, 41)
+E_FILT_GAIN = 41  # 41:47 the filter's steady gain (3, 2), row-major
+E_DIM = 47  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
 # actions in the history, E_OBS_ACT_HIST and E_OBS_PRIVILEGED where they start in the
 # observation; E_R_MAX: the best step reward (the landing bonus pays it per step);
 # E_HEAD_COSINE: 1 for v0's broad heading term (1 + cos e) / 2, 0 for v1's 1 - |e| / pi;
-# E_MAX_YAW_ERR: terminate beyond this heading error [rad] (0: never)
+# E_MAX_YAW_ERR: terminate beyond this heading error [rad] (0: never); E_FILTERED: 1 with the
+# filtered block, E_OBS_FILTERED where it starts; E_FILT_KT_M: nominal k_t / mass
 # the reward's weights, as the env's keyword arguments name them
 REWARD_WEIGHTS = ("position_weight", "velocity_weight", "heading_weight", "alive_weight",
                   "rate_weight", "effort_weight", "crash_penalty")

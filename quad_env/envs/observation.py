@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..compilation import inline, typed_inline
+from . import estimate
 from . import layout as L
 from .tracking import yaw_diff
 
@@ -19,9 +20,11 @@ POS_ERR_MAX, VEL_MAX, RATE_MAX = 10.0, 20.0, 40.0
 FORCE_MAX = 10.0  # bound of the privileged disturbance force [N]
 
 
-def obs_low(task, action_history: int = 0, privileged: bool = False) -> np.ndarray:
+def obs_low(task, action_history: int = 0, privileged: bool = False,
+            filtered: bool = False) -> np.ndarray:
     """Lower bounds of `task`'s observation (the upper bounds are their negatives), float32,
-    with the options at its end: `action_history` actions, the privileged block."""
+    with the options at its end: `action_history` actions, the filtered block, the privileged
+    block."""
     parts = [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, VEL_MAX), np.ones(9),
              np.full(3, RATE_MAX), np.ones(4), np.ones(2), np.full(3, POS_ERR_MAX)]
     assert sum(map(len, parts)) == L.OBS_BASE_DIM  # what the compiled step writes first
@@ -30,6 +33,8 @@ def obs_low(task, action_history: int = 0, privileged: bool = False) -> np.ndarr
     if task.phase_obs:
         parts += [np.ones(task.n_phases), np.full(3, POS_ERR_MAX), np.ones(2)]
     parts.append(np.ones(4 * action_history))
+    if filtered:
+        parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, estimate.D_MAX)]
     if privileged:
         parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, RATE_MAX),
                   np.full(3, FORCE_MAX), np.ones(L.MISMATCH_DIM)]
@@ -125,8 +130,25 @@ def observe(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, q, ep
         j, h0 = int(env_consts[L.E_OBS_ACT_HIST]), L.EP_ACT_HIST
         for r in range(4 * nh):
             obs[i, j + r] = episode[i, h0 + r]
+    if env_consts[L.E_FILTERED] > 0:
+        estimate.update(i, (px, py, pz, vx, vy, vz), rot, w, episode, env_consts)
+        _filtered(i, s, e_pos, e_vel, episode, obs_lo, obs, int(env_consts[L.E_OBS_FILTERED]))
     if env_consts[L.E_PRIVILEGED] > 0:
         _privileged(i, s, e_pos, e_vel, episode, obs_lo, obs, int(env_consts[L.E_OBS_PRIVILEGED]))
+
+
+@inline
+def _filtered(i, s, e_pos, e_vel, episode, obs_lo, obs, j):
+    """The filtered block of vehicle i's observation, from offset j: the estimated position
+    and velocity minus the reference's (recovered from the true state and its errors), the
+    disturbance estimate."""
+    f = L.EP_FILT
+    p, v, d = f + L.FILT_POS, f + L.FILT_VEL, f + L.FILT_DIST
+    _put3(obs, i, j, obs_lo, episode[i, p] - (s[0] - e_pos[0]),
+          episode[i, p + 1] - (s[1] - e_pos[1]), episode[i, p + 2] - (s[2] - e_pos[2]))
+    _put3(obs, i, j + 3, obs_lo, episode[i, v] - (s[3] - e_vel[0]),
+          episode[i, v + 1] - (s[4] - e_vel[1]), episode[i, v + 2] - (s[5] - e_vel[2]))
+    _put3(obs, i, j + 6, obs_lo, episode[i, d], episode[i, d + 1], episode[i, d + 2])
 
 
 @inline

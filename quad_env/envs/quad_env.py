@@ -53,11 +53,26 @@ ENV_DOC = """
     | option | values | observation |
     |---|---|---|
     | `action_history=k` | 4 k | the last k actions as applied (clipped to [-1, 1]; `rotor_speed` actions as their normalized deviation from hover), newest first; zeros (hover) at a reset |
+    | `filtered_obs=True` | 9 | a Kalman estimate from what the policy observes: position error [m], velocity error [m/s] (3 each, world), the disturbance acceleration [m/s^2] (3, world, within +/-5); see Filtered observation |
     | `privileged_obs=True` | 19 | for critics only (asymmetric actor-critic): noise-free position error [m], velocity error [m/s] and body rates [rad/s] (3 each), the disturbance force, wind plus gust, world [N] (3), the episode's relative parameter mismatch (mass, Ixx, Iyy, Izz, k_t, k_m, motor tau) |
 
     The envs' `privileged_dim` is the length of the privileged block (0 without it): an actor
     takes `obs[..., :-privileged_dim]`, a critic all of it (`agents.learned.policies`). Offsets:
-    `quad_env.envs.layout` (`OBS_*`, `PRIV_*`).
+    `quad_env.envs.layout` (`OBS_*`, `PRIV_*`, `FILTERED_DIM`).
+
+    Filtered observation (`quad_env.envs.estimate`): per world axis a steady-state Kalman
+    filter with states position p, velocity v and disturbance acceleration d. Prediction over
+    a step: acceleration u + d, u the mean of the nominal model's thrust acceleration at the
+    step's two observations (R e_z k_t sum w^2 / m - g e_z, from the observed attitude and
+    rotor speeds and the preset's k_t and m); correction by the steady gain for the profile's
+    position and velocity noise (at least 1e-4), input noise 0.1 m/s^2 and a disturbance
+    random walk of 0.1 m/s^2 per sqrt(s). d takes up mass and thrust mismatch, wind, gusts
+    and drag. On the ground (below it, or under 5 cm on less than half the weight's thrust)
+    the estimate stays on it at no downward speed and d is held. At a reset the estimate is
+    the observation and d = 0. It reads nothing the observation does not hold, so a policy
+    may use it. Measured (feedback baseline, perturbed, 64 vehicles): velocity error 0.46 to
+    0.49 cm/s RMS against the observation's 1.0 (Hover and Maneuver), position 1.0 mm
+    against 5.0.
 
     ## Rewards
     reward = position + velocity + heading + alive + rates + effort + terminal, each in
@@ -123,6 +138,7 @@ ENV_DOC = """
     | max_pos_err | None | terminate beyond this position error [m] |
     | max_yaw_err_deg | None | terminate beyond this heading error [deg], (0, 180] |
     | action_history | 0 | append the last k actions to the observation |
+    | filtered_obs | False | append the filtered block (a state estimate) |
     | privileged_obs | False | append the privileged block (for critics) |
     | position_weight ... crash_penalty | see Rewards | the reward's weights |
     | heading_reward | "linear" | the broad heading term: "linear" (v1) or "cosine" (v0) |
@@ -161,6 +177,7 @@ ENV_DOC = """
       - training options, off by default (the defaults are the same env, bit for bit):
         `action_history`, `privileged_obs`, `start_ranges`, `guided_start_fraction`,
         `max_pos_err`, the reward weights and `set_reward_weights`; later `max_yaw_err_deg`
+        and `filtered_obs`
 """
 
 

@@ -70,6 +70,7 @@ KEYWORDS = {
     "random_start_time": st.one_of(st.booleans(), st.integers(0, 1), st.just("yes")),
     "integrator": st.sampled_from(["rk4", "report", "euler", "rk45", 3]),
     "action_type": st.sampled_from(["normalized", "rotor_speed", "torque", None]),
+    "filtered_obs": st.one_of(st.booleans(), st.integers(0, 1), st.just("yes")),
 }
 
 
@@ -87,6 +88,19 @@ def test_constructor_keywords_work_or_raise_naming_the_argument(item):
     obs, r, *_ = env.step(np.zeros(4, np.float32) if env.unwrapped.core.action_type ==
                           "normalized" else np.full(4, 380.0, np.float32))
     assert np.all(np.isfinite(obs)) and np.isfinite(r)
+
+
+@settings(SETTINGS, max_examples=20)
+@given(st.floats(1.0, 1000.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+def test_filtered_block_is_finite_and_bounded_at_any_rate_and_noise(hz, noise_pos, noise_vel):
+    env = gym.make("quad_env/Maneuver-v1", control_hz=hz, filtered_obs=True,
+                   profile_overrides={"obs_noise_pos": noise_pos, "obs_noise_vel": noise_vel})
+    obs, _ = env.reset(seed=0)
+    for a in (1.0, -1.0, 0.5):  # full thrust, off, between
+        obs, _, terminated, *_ = env.step(np.full(4, a, np.float32))
+        assert np.all(np.isfinite(obs)) and env.observation_space.contains(obs)
+        if terminated:
+            obs, _ = env.reset()
 
 
 FIELDS = {f: st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.none(),

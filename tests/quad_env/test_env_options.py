@@ -1,5 +1,5 @@
-"""The env's training options: action history, the privileged block, start ranges and guided
-starts, the termination sphere and heading bound, reward weights (and changing them), each against what its
+"""The env's training options: action history, the filtered and privileged blocks, start
+ranges and guided starts, the termination sphere and heading bound, reward weights (and changing them), each against what its
 docstring states; every option off is the default env, bit for bit."""
 
 import gymnasium as gym
@@ -8,6 +8,8 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 import quad_env
+from agents.baselines import FeedbackAgent
+from quad_env.envs import estimate
 from quad_env.envs import layout as L
 from quad_env.envs.reward import DEFAULT_WEIGHTS
 
@@ -35,6 +37,7 @@ def rollout(env_id, steps=60, seed=3, n=None, **kwargs):
 def test_every_option_at_its_default_is_the_default_env():
     _, a = rollout(HOVER, profile="perturbed")
     _, b = rollout(HOVER, profile="perturbed", action_history=0, privileged_obs=False,
+                   filtered_obs=False,
                    max_pos_err=None, max_yaw_err_deg=None, guided_start_fraction=0.0,
                    start_ranges={},
                    **DEFAULT_WEIGHTS)
@@ -85,6 +88,74 @@ def test_privileged_block_is_the_true_state_disturbance_and_mismatch():
     # nominal: no mismatch, no disturbance
     env, obs = rollout(HOVER, n=4, privileged_obs=True)
     assert np.all(obs[:, -L.PRIVILEGED_DIM + L.PRIV_FORCE:] == 0.0)
+
+
+def _fly_feedback(env_id, n, steps, seed, **kwargs):
+    """The feedback baseline flying n vehicles on the plain part of the observation; yields
+    each step's full observation (actor part, filtered block, privileged block)."""
+    env = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point",
+                       filtered_obs=True, privileged_obs=True, **kwargs)
+    agent = FeedbackAgent.for_env(env)
+    obs, _ = env.reset(seed=seed)
+    plain = obs.shape[1] - L.FILTERED_DIM - L.PRIVILEGED_DIM
+    yield env, obs
+    state, start = None, np.ones(n, bool)
+    for _ in range(steps):
+        a, state = agent.predict(obs[:, :plain], state, start, deterministic=True)
+        start[:] = False
+        obs, _, term, trunc, _ = env.step(a)
+        assert not (term | trunc).any()
+        yield env, obs
+
+
+def test_filtered_block_estimates_the_true_errors_and_the_disturbance():
+    n, g = 64, 9.81
+    j, pv = -L.FILTERED_DIM - L.PRIVILEGED_DIM, -L.PRIVILEGED_DIM
+    flight = _fly_feedback(HOVER, n, 250, 5, profile="perturbed")
+    env, obs = next(flight)
+    assert env.single_observation_space.shape == (30 + L.FILTERED_DIM + L.PRIVILEGED_DIM,)
+    # the first estimate is the observation itself, with no disturbance
+    np.testing.assert_array_equal(obs[:, j:j + 3], obs[:, 0:3])
+    np.testing.assert_allclose(obs[:, j + 3:j + 6], obs[:, 6:9], atol=1e-6)
+    assert np.all(obs[:, j + 6:j + 9] == 0.0)
+    raw, est, dist, truth = [], [], [], []
+    for t, (_, obs) in enumerate(flight):
+        assert env.single_observation_space.contains(obs[0])
+        if t >= 50:  # the filter has settled
+            true = obs[:, pv:pv + 6]
+            raw.append(obs[:, np.r_[0:3, 6:9]] - true)
+            est.append(obs[:, j:j + 6] - true)
+            dist.append(obs[:, j + 6:j + 9])
+            truth.append(obs[:, pv:])
+    rms = lambda x: np.sqrt(np.mean(np.square(x), axis=(0, 1)))  # noqa: E731
+    r, e = rms(np.array(raw)), rms(np.array(est))
+    np.testing.assert_allclose(r, [0.005] * 3 + [0.01] * 3, rtol=0.05)  # the profile's noise
+    assert np.all(e[:3] < 0.3 * r[:3]) and np.all(e[3:] < 0.6 * r[3:]), (e, r)
+    # the disturbance it settles on: what the nominal model lacks, the wind and gust force over
+    # the mass, and (at hover) the mass and thrust mismatch vertically, g (1 - (1 + dm) / (1 + dk))
+    d, priv = np.mean(dist[-100:], axis=0), np.mean(truth[-100:], axis=0)
+    mm = priv[:, L.PRIV_MISMATCH:]
+    force = priv[:, L.PRIV_FORCE:L.PRIV_FORCE + 3] / (
+        env.unwrapped.core.params.mass * (1.0 + mm[:, :1]))
+    want = force + np.c_[0 * force[:, :2], g * (1.0 - (1.0 + mm[:, 0]) / (1.0 + mm[:, 4]))]
+    assert np.abs(want).max(axis=0).min() > 0.1  # a disturbance to estimate on every axis
+    np.testing.assert_allclose(d, want, atol=0.05)
+
+
+def test_filtered_block_follows_a_noise_free_observation_and_stays_above_the_ground():
+    j = -L.FILTERED_DIM - L.PRIVILEGED_DIM
+    for _, obs in _fly_feedback(HOVER, 4, 30, 2):  # nominal: no noise to filter
+        np.testing.assert_allclose(obs[:, j:j + 3], obs[:, 0:3], atol=1e-4)
+        np.testing.assert_allclose(obs[:, j + 3:j + 6], obs[:, 6:9], atol=1e-3)
+    # on the pad with the rotors stopped the model predicts a fall the ground holds
+    env = gym.make_vec("quad_env/Maneuver-v1", num_envs=8, vectorization_mode="vector_entry_point",
+                       profile="perturbed", filtered_obs=True)
+    env.reset(seed=0)
+    for _ in range(40):
+        obs, *_ = env.step(-np.ones((8, 4), np.float32))
+        assert np.all(obs[:, -L.FILTERED_DIM + 2] > -0.01)  # height error, 1 m noise-free 0
+        assert np.all(np.abs(obs[:, -L.FILTERED_DIM + 5]) < 0.01)  # vertical speed [m/s]
+        assert np.all(np.abs(obs[:, -L.FILTERED_DIM + 6:]) <= estimate.D_MAX)
 
 
 def test_start_ranges_replace_the_tasks_spreads_and_guided_starts_sit_on_the_reference():
@@ -175,13 +246,13 @@ def test_reward_weights_scale_their_terms_and_can_change_mid_training():
 @pytest.mark.parametrize("env_id", list(quad_env.ENVS))
 def test_gymnasium_check_env_with_every_option(env_id):
     env = gym.make(env_id, profile="perturbed", action_history=4, privileged_obs=True,
-                   guided_start_fraction=0.1, max_pos_err=2.0, max_yaw_err_deg=90.0,
+                   filtered_obs=True, guided_start_fraction=0.1, max_pos_err=2.0, max_yaw_err_deg=90.0,
                    start_ranges={"tilt_deg": 30.0})
     check_env(env.unwrapped, skip_render_check=True)
 
 
 def test_vector_env_with_options_equals_single_envs():
-    kw = dict(profile="perturbed", action_history=2, privileged_obs=True,
+    kw = dict(profile="perturbed", action_history=2, privileged_obs=True, filtered_obs=True,
               guided_start_fraction=0.3, max_pos_err=0.6, max_yaw_err_deg=20.0,
               start_spread=2.0)
     n, steps = 5, 80
