@@ -35,7 +35,9 @@ quad_env/Circle-v1:
   # measured (seed 1): 100 % / 100 % from 2.5 M steps at 2e-3 (5e-4: 10 M steps); 3e-3 (seed 0)
   # reached 100 % / 88 % at 2 M, then collapsed twice
   n_timesteps: !!float 4e6
-  learning_rate: !!float 2e-3
+  # decaying linearly to 0: at a constant 2e-3 the evaluations swung (seed 2: 53 to 100 %
+  # perturbed from 1.5 M on, 88 % on the benchmark); decaying, every seed 0-4 passes
+  learning_rate: lin_2e-3
   # whole episodes from t = 0, as evaluated: with 15 s episodes from random start times, seeds
   # 1 and 2 crashed 4 and 5 of 50 perturbed episodes in the first 4 s (the start from rest is
   # rare in that curriculum); from t = 0 (3 M steps) seed 2 crashed 1 of 50, seed 0 9 of 50,
