@@ -2,7 +2,8 @@ algo: ppo
 env_id: quad_env/Circle-v1
 seed: 2
 conf_file: configs/ppo.yaml
-overrides: {}
+overrides:
+  learning_rate: lin_2e-3
 config:
   policy: MlpPolicy
   n_envs: 64
@@ -13,7 +14,7 @@ config:
   n_steps: 128
   batch_size: 2048
   n_epochs: 5
-  learning_rate: 0.002
+  learning_rate: lin_2e-3
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2

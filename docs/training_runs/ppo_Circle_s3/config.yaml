@@ -2,7 +2,8 @@ algo: ppo
 env_id: quad_env/Circle-v1
 seed: 3
 conf_file: configs/ppo.yaml
-overrides: {}
+overrides:
+  learning_rate: lin_2e-3
 config:
   policy: MlpPolicy
   n_envs: 64
@@ -13,7 +14,7 @@ config:
   n_steps: 128
   batch_size: 2048
   n_epochs: 5
-  learning_rate: 0.002
+  learning_rate: lin_2e-3
   gamma: 0.99
   gae_lambda: 0.95
   clip_range: 0.2
@@ -59,6 +60,7 @@ env:
     start_ranges: null
     guided_start_fraction: 0.0
     action_history: 0
+    filtered_obs: false
     privileged_obs: false
     max_pos_err: null
     max_yaw_err_deg: null
