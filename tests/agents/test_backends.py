@@ -1,5 +1,6 @@
-"""The learner backends: configs that name one (and what sbx does not take), and sbx's SAC and
-TD3 trained through train.py, resumed, loaded and evaluated as any run."""
+"""The learner backends: configs that name one (and what sbx does not take), sbx's TD3 actor
+on the numpy fast path, a shipped sbx policy without the extra. (SAC on sbx trained through
+train.py, resumed, loaded and evaluated: the tiny SAC run of test_training.py.)"""
 
 from __future__ import annotations
 
@@ -7,32 +8,12 @@ import re
 
 import numpy as np
 import pytest
-import yaml
 
-from agents.learned import LearnedAgent
 from agents.training import config as cfg
-from agents.evaluation.episodes import run_episodes
 
 from in_process import in_process
 
 HOVER = "quad_env/Hover-v1"
-TINY = {"policy": "MlpPolicy", "n_envs": 4, "n_timesteps": 800, "learning_starts": 200,
-        "batch_size": 32, "buffer_size": 2000, "train_freq": 1, "gradient_steps": 1,
-        "max_episode_steps": 60, "normalize": {"norm_obs": True},
-        "policy_kwargs": {"net_arch": [16, 16], "activation_fn": "tanh"},
-        "env_kwargs": {"profile": "perturbed"}, "eval": {"freq": 400, "n_episodes": 2},
-        "checkpoint_freq": 400}
-
-
-def _conf(tmp_path, algo, **changes):
-    block = dict(TINY, **changes)
-    if algo == "td3":
-        block.update(noise_type="normal", noise_std=0.1)
-    path = tmp_path / f"{algo}.yaml"
-    path.write_text(yaml.safe_dump({HOVER: block}))
-    return path
-
-
 def test_configs_name_a_backend_and_what_it_does_not_take_is_refused(tmp_path):
     block = {"policy": "MlpPolicy", "n_envs": 2, "n_timesteps": 10}
     assert cfg.backend_of(cfg.validate(dict(block), "sac", HOVER, "t")) == "sb3"
@@ -56,34 +37,8 @@ def test_configs_name_a_backend_and_what_it_does_not_take_is_refused(tmp_path):
 
 
 @pytest.mark.extra("sbx")
-@pytest.mark.slow
-def test_sbx_trains_resumes_loads_and_acts_as_its_own_predict(tmp_path, algo="sac"):
-    conf = _conf(tmp_path, algo)
-    run = tmp_path / "run"
-    r = in_process("train.py", "--algo", algo, "--env", HOVER, "--conf", str(conf),
-                   "--backend", "sbx", "--run-dir", str(run), "--save-replay-buffer")
-    assert r.returncode == 0, r.stderr
-    saved = yaml.safe_load((run / "config.yaml").read_text())
-    assert saved["config"]["backend"] == "sbx"
-    rows = (run / "evaluations.csv").read_text().splitlines()
-    assert rows[1].startswith("400,") and rows[-1].startswith("800,")
-    r = in_process("train.py", "--resume", str(run), "--n-timesteps", "1200")
-    assert r.returncode == 0, r.stderr
-    agent = LearnedAgent.load(run, HOVER, prefer_best=False)
-    assert type(agent.model).__module__.startswith("sbx.")
-    assert agent.model.num_timesteps == 1200
-    # the numpy actor is the fast path evaluation takes: sbx's deterministic action
-    assert agent._actor is not None
-    x = np.random.default_rng(0).normal(size=(7, 30)).astype(np.float32) * 2
-    want, _ = agent.model.predict(x, deterministic=True)
-    np.testing.assert_allclose(agent._actor(x), want, atol=1e-5)
-    res = run_episodes(agent, HOVER, 2, profile="perturbed", seed=0)
-    assert len(res.episodes) == 2
-
-
-@pytest.mark.extra("sbx")
 def test_the_numpy_actor_of_sbx_td3_is_its_deterministic_action(activation="relu"):
-    """(SAC's with tanh: the training test above.)"""
+    """(SAC's with tanh: the tiny SAC run of test_training.py.)"""
     from agents.learned.numpy_actor import numpy_actor
     from agents.training.backends import activation as act, algo_class
     from quad_env.envs.sb3 import SB3VecEnv

@@ -34,17 +34,20 @@ def train(*args):
     return in_process("train.py", *args)
 
 
-def tiny(algo, run_dir, steps=512, env_id="quad_env/Hover-v1"):
+def tiny(algo, run_dir, steps=512, env_id="quad_env/Hover-v1", *extra):
     # two --set flags: repeated flags add up (the second must not replace the first)
     return train("--algo", algo, "--env", env_id, "--n-timesteps", str(steps), "--run-dir",
-                 str(run_dir), "--set", *TINY[algo][:1], "--set", *TINY[algo][1:])
+                 str(run_dir), "--set", *TINY[algo][:1], "--set", *TINY[algo][1:], *extra)
 
 
 @pytest.mark.long
-@pytest.mark.parametrize("algo", ["ppo", "sac"])
+@pytest.mark.parametrize("algo", ["ppo", pytest.param("sac", marks=pytest.mark.extra("sbx"))])
 def test_tiny_run_writes_a_loadable_self_describing_folder_and_resumes(algo, tmp_path):
+    """(SAC on sbx, as the shipped SAC Hover recipe: its replay buffer saved for --resume, its
+    numpy actor the model's deterministic action.)"""
     run = tmp_path / "run"
-    r = tiny(algo, run)
+    extra = ("--backend", "sbx", "--save-replay-buffer") if algo == "sac" else ()
+    r = tiny(algo, run, 512, "quad_env/Hover-v1", *extra)
     assert r.returncode == 0, r.stderr
     for name in ("config.yaml", "meta.json", "model.zip", "vecnormalize.pkl", "evaluations.csv",
                  "best/model.zip", "best/vecnormalize.pkl"):
@@ -67,6 +70,16 @@ def test_tiny_run_writes_a_loadable_self_describing_folder_and_resumes(algo, tmp
     meta2 = json.loads((run / "meta.json").read_text())
     assert meta2["timesteps"] >= 1024 and len(meta2["commands"]) == 2
     assert meta2["wall_clock_s"] > meta["wall_clock_s"]
+    if algo == "sac":
+        assert conf["config"]["backend"] == "sbx"
+        agent = LearnedAgent.load(run, "quad_env/Hover-v1", prefer_best=False)
+        assert type(agent.model).__module__.startswith("sbx.")
+        assert agent.model.num_timesteps == meta2["timesteps"]
+        assert (run / "replay_buffer.pkl").stat().st_size > 0  # saved for --resume
+        # the numpy actor is the fast path evaluation takes: sbx's deterministic action
+        x = np.random.default_rng(0).normal(size=(7, 30)).astype(np.float32) * 2
+        want, _ = agent.model.predict(x, deterministic=True)
+        np.testing.assert_allclose(agent._actor(x), want, atol=1e-5)
 
 
 def test_frame_stack_run_warm_starts_trains_and_flies_on_raw_observations(tmp_path):

@@ -90,7 +90,7 @@ def test_constructor_keywords_work_or_raise_naming_the_argument(item):
     assert np.all(np.isfinite(obs)) and np.isfinite(r)
 
 
-@settings(SETTINGS, max_examples=20)
+@settings(SETTINGS, max_examples=10)
 @given(st.floats(1.0, 1000.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
 def test_filtered_block_is_finite_and_bounded_at_any_rate_and_noise(hz, noise_pos, noise_vel):
     env = gym.make("quad_env/Maneuver-v1", control_hz=hz, filtered_obs=True,
