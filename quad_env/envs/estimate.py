@@ -80,7 +80,7 @@ def update(i, z, rot, w, episode, ec):
     plus the disturbance; on the ground (`GROUND_H`): on it, at no downward speed, the
     disturbance held) corrected by the steady gain."""
     b = L.EP_FILT
-    ax, ay, az = _thrust_acc(rot, w, ec)
+    a_now = _thrust_acc(rot, w, ec)
     if episode[i, L.EP_STEPS] == 0.0:
         for r in range(3):
             episode[i, b + L.FILT_POS + r] = z[r]
@@ -90,8 +90,7 @@ def update(i, z, rot, w, episode, ec):
         dt = ec[L.E_DT]
         g = L.E_FILT_GAIN
         for r in range(3):
-            a_now = ax if r == 0 else (ay if r == 1 else az)
-            u = 0.5 * (episode[i, b + L.FILT_ACC + r] + a_now)
+            u = 0.5 * (episode[i, b + L.FILT_ACC + r] + a_now[r])
             p0, v0 = episode[i, b + L.FILT_POS + r], episode[i, b + L.FILT_VEL + r]
             acc = u + episode[i, b + L.FILT_DIST + r]
             p = p0 + v0 * dt + 0.5 * acc * dt * dt
@@ -107,5 +106,5 @@ def update(i, z, rot, w, episode, ec):
             if not contact:  # (on the ground the residual says nothing of the disturbance)
                 d = episode[i, b + L.FILT_DIST + r] + ec[g + 4] * rp + ec[g + 5] * rv
                 episode[i, b + L.FILT_DIST + r] = min(max(d, -D_MAX), D_MAX)
-    episode[i, b + L.FILT_ACC], episode[i, b + L.FILT_ACC + 1] = ax, ay
-    episode[i, b + L.FILT_ACC + 2] = az
+    for r in range(3):
+        episode[i, b + L.FILT_ACC + r] = a_now[r]

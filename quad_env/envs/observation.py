@@ -132,22 +132,21 @@ def observe(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, q, ep
             obs[i, j + r] = episode[i, h0 + r]
     if env_consts[L.E_FILTERED] > 0:
         estimate.update(i, (px, py, pz, vx, vy, vz), rot, w, episode, env_consts)
-        _filtered(i, s, e_pos, e_vel, episode, obs_lo, obs, int(env_consts[L.E_OBS_FILTERED]))
+        _filtered(i, ref[0, k], episode, obs_lo, obs, int(env_consts[L.E_OBS_FILTERED]))
     if env_consts[L.E_PRIVILEGED] > 0:
         _privileged(i, s, e_pos, e_vel, episode, obs_lo, obs, int(env_consts[L.E_OBS_PRIVILEGED]))
 
 
 @inline
-def _filtered(i, s, e_pos, e_vel, episode, obs_lo, obs, j):
+def _filtered(i, r, episode, obs_lo, obs, j):
     """The filtered block of vehicle i's observation, from offset j: the estimated position
-    and velocity minus the reference's (recovered from the true state and its errors), the
-    disturbance estimate."""
+    and velocity minus reference row r's, the disturbance estimate."""
     f = L.EP_FILT
     p, v, d = f + L.FILT_POS, f + L.FILT_VEL, f + L.FILT_DIST
-    _put3(obs, i, j, obs_lo, episode[i, p] - (s[0] - e_pos[0]),
-          episode[i, p + 1] - (s[1] - e_pos[1]), episode[i, p + 2] - (s[2] - e_pos[2]))
-    _put3(obs, i, j + 3, obs_lo, episode[i, v] - (s[3] - e_vel[0]),
-          episode[i, v + 1] - (s[4] - e_vel[1]), episode[i, v + 2] - (s[5] - e_vel[2]))
+    _put3(obs, i, j, obs_lo, episode[i, p] - r[L.REF_POS], episode[i, p + 1] - r[L.REF_POS + 1],
+          episode[i, p + 2] - r[L.REF_POS + 2])
+    _put3(obs, i, j + 3, obs_lo, episode[i, v] - r[L.REF_VEL],
+          episode[i, v + 1] - r[L.REF_VEL + 1], episode[i, v + 2] - r[L.REF_VEL + 2])
     _put3(obs, i, j + 6, obs_lo, episode[i, d], episode[i, d + 1], episode[i, d + 2])
 
 

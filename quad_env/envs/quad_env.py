@@ -70,9 +70,7 @@ ENV_DOC = """
     and drag. On the ground (below it, or under 5 cm on less than half the weight's thrust)
     the estimate stays on it at no downward speed and d is held. At a reset the estimate is
     the observation and d = 0. It reads nothing the observation does not hold, so a policy
-    may use it. Measured (feedback baseline, perturbed, 64 vehicles): velocity error 0.46 to
-    0.49 cm/s RMS against the observation's 1.0 (Hover and Maneuver), position 1.0 mm
-    against 5.0.
+    may use it (its accuracy under the perturbed profile: `docs/training.md`).
 
     ## Rewards
     reward = position + velocity + heading + alive + rates + effort + terminal, each in
