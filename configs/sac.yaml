@@ -37,9 +37,9 @@ quad_env/Hover-v1:
   backend: sbx
   n_envs: 16
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  n_timesteps: !!float 3e5
+  n_timesteps: !!float 1.5e5
   learning_rate: !!float 3e-4
-  buffer_size: 300000
+  buffer_size: 150000
   learning_starts: 10000
   batch_size: 256
   tau: 0.005
@@ -51,14 +51,18 @@ quad_env/Hover-v1:
   policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, layer_norm: true}
   max_episode_steps: 500  # 10 s episodes; evaluated over the full 120 s
   # ended 1 m from the set point (a training option: the evaluated task is the full one);
-  # precision and heading pay more as training goes on, as configs/td3.yaml
-  env_kwargs: {profile: perturbed, max_pos_err: 1.0}
+  # precision and heading pay more as training goes on, as configs/td3.yaml. Half the episodes
+  # start on the set point at rest (Learning to Fly starts 10 %): the critic learns what
+  # holding it is worth. Without them seeds 1-3 settled 5 to 9 cm off (10, 18, 0 % perturbed)
+  env_kwargs: {profile: perturbed, max_pos_err: 1.0, guided_start_fraction: 0.5}
   curriculum:
     every: 100000
     factors: {position_weight: 1.2, heading_weight: 1.3}
     caps: {position_weight: 3.0, heading_weight: 2.0}
-  eval: {freq: 50000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 100000
+  # the evaluations swing from checkpoint to checkpoint (a seed: 6 to 94 % perturbed between
+  # two 12.5 k apart); best/ keeps the best of 12 on 50 episodes each (3 s per evaluation)
+  eval: {freq: 12500, n_episodes: 50, profiles: [nominal, perturbed]}
+  checkpoint_freq: 50000
 
 quad_env/Circle-v1:
   <<: [*warm, *base]
