@@ -9,6 +9,7 @@ A run folder is self-describing:
                        (not in wall_clock_s, which is the RL training's)
     model.zip          latest model (checkpoints, Ctrl-C, the end); vecnormalize.pkl beside it
     replay_buffer.pkl  off-policy algorithms, with --save-replay-buffer
+    actor_average.npz  the moving average of the actor's weights (config `actor_average`)
     best/              model and stats of the best evaluation (the shipped policy); score.txt
     evaluations.csv    evaluation history (success rate, RMSE, return per profile)
     tb/                TensorBoard logs
@@ -36,6 +37,7 @@ from quad_env.files import replace_via, write_atomic
 MODEL, NORM, CONFIG, META = "model.zip", "vecnormalize.pkl", "config.yaml", "meta.json"
 REPLAY_BUFFER, EVALUATIONS, BEST, SCORE = ("replay_buffer.pkl", "evaluations.csv", "best",
                                            "score.txt")
+AVERAGE = "actor_average.npz"
 TENSORBOARD = "tb"
 LOCK = ".lock"
 

@@ -30,37 +30,39 @@ _warm: &warm
 quad_env/Hover-v1:
   # from scratch: no warm start, no demonstrations, nothing of the baseline. On sbx (JAX):
   # its gradient steps cost a fifth of SB3's here, so 8 per 16 env steps (one per 2
-  # transitions) fit the time; layer-normalised critics; lr 3e-4. With SB3's critics (no
-  # layer norm), at 4 per 16 steps, or at lr 1e-3 the runs peaked near 100 k steps and fell
-  # apart (docs/training.md). The warm start this block had: configs/experiments/
+  # transitions) fit the time, the actor updated every second one (Learning to Fly's ratio);
+  # layer-normalised critics; lr 3e-4. With SB3's critics (no layer norm), at 4 per 16 steps,
+  # or at lr 1e-3 the runs peaked near 100 k steps and fell apart (docs/training.md). The warm
+  # start this block had: configs/experiments/
   policy: MlpPolicy
   backend: sbx
   n_envs: 16
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  n_timesteps: !!float 1.5e5
+  n_timesteps: !!float 1e5
   learning_rate: !!float 3e-4
-  buffer_size: 150000
+  buffer_size: 100000
   learning_starts: 10000
   batch_size: 256
   tau: 0.005
   gamma: 0.99
   train_freq: 1
   gradient_steps: 8
+  policy_delay: 2
   ent_coef: auto_0.05     # the temperature starts low: at 1 its entropy bonus swamps the reward
   target_entropy: -6.0
   policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, layer_norm: true}
+  # the actor's action at an observation and at one 0.05 std away should agree (CAPS's
+  # spatial term): without it the policies answered the sensors' noise with rotor commands
+  # swinging 90 to 120 rad/s from step to step (PPO's: 18) and lost 4 to 26 % of the
+  # perturbed episodes, to offsets, slow settling and oscillations that grew
+  smoothness: {weight: 100.0, sigma: 0.05}
+  # evaluations and best/ use the actor's weights averaged over the last 10 k steps
+  actor_average: 10000
   max_episode_steps: 500  # 10 s episodes; evaluated over the full 120 s
-  # ended 1 m from the set point (a training option: the evaluated task is the full one);
-  # precision and heading pay more as training goes on, as configs/td3.yaml. Half the episodes
-  # start on the set point at rest (Learning to Fly starts 10 %): the critic learns what
-  # holding it is worth. Without them seeds 1-3 settled 5 to 9 cm off (10, 18, 0 % perturbed)
+  # ended 1 m from the set point (a training option: the evaluated task is the full one).
+  # Half the episodes start on the set point at rest (Learning to Fly starts 10 %): the critic
+  # learns what holding it is worth. Without them seeds 1-3 settled 5 to 9 cm off
   env_kwargs: {profile: perturbed, max_pos_err: 1.0, guided_start_fraction: 0.5}
-  curriculum:
-    every: 100000
-    factors: {position_weight: 1.2, heading_weight: 1.3}
-    caps: {position_weight: 3.0, heading_weight: 2.0}
-  # the evaluations swing from checkpoint to checkpoint (a seed: 6 to 94 % perturbed between
-  # two 12.5 k apart); best/ keeps the best of 12 on 50 episodes each (3 s per evaluation)
   eval: {freq: 12500, n_episodes: 50, profiles: [nominal, perturbed]}
   checkpoint_freq: 50000
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from contextlib import contextmanager, nullcontext
 from pathlib import Path
 
 import numpy as np
@@ -11,7 +12,81 @@ from stable_baselines3.common.callbacks import BaseCallback
 from agents import runs
 from agents.evaluation.episodes import run_episodes
 from agents.learned import LearnedAgent
+from quad_env.files import replace_via
 from quad_env.envs.core import TRAINING_OPTIONS
+
+
+class ActorAverage(BaseCallback):
+    """An exponential moving average of the actor's weights over about the last `horizon` env
+    steps (SAC, TD3; SB3 or sbx), updated every vector step. `applied()` puts it in the model
+    for a while: the evaluations (and so best/) use it, training goes on with the raw weights.
+    It is saved beside each checkpoint (`runs.AVERAGE`) and read back when a run resumes."""
+
+    def __init__(self, horizon: int, run_dir: Path):
+        super().__init__()
+        self.horizon, self.run_dir = int(horizon), Path(run_dir)
+        self.avg = None
+
+    def _jax(self) -> bool:
+        return hasattr(self.model.policy, "actor_state")  # sbx: a flax TrainState
+
+    def _weights(self) -> list[np.ndarray]:
+        if self._jax():
+            import jax
+
+            return [np.array(x) for x in jax.tree_util.tree_leaves(
+                self.model.policy.actor_state.params)]
+        return [p.detach().numpy().copy() for p in self.model.actor.parameters()]
+
+    def _set(self, weights: list[np.ndarray]) -> None:
+        if self._jax():
+            import jax
+            import jax.numpy as jnp
+
+            state = self.model.policy.actor_state
+            tree = jax.tree_util.tree_structure(state.params)
+            params = jax.tree_util.tree_unflatten(tree, [jnp.asarray(w) for w in weights])
+            self.model.policy.actor_state = state.replace(params=params)
+            return
+        import torch
+
+        with torch.no_grad():
+            for p, w in zip(self.model.actor.parameters(), weights, strict=True):
+                p.copy_(torch.as_tensor(w))
+
+    def _on_training_start(self):
+        self.beta = min(1.0, self.training_env.num_envs / self.horizon)
+        saved = self.run_dir / runs.AVERAGE
+        if saved.is_file():  # resumed
+            with np.load(saved) as f:
+                self.avg = [f[f"w{k}"] for k in range(len(f.files))]
+        else:
+            self.avg = self._weights()
+
+    def _on_step(self) -> bool:
+        for a, w in zip(self.avg, self._weights(), strict=True):
+            a += self.beta * (w - a)
+        return True
+
+    def save(self) -> None:
+        if self.avg is not None:
+            def write(tmp):
+                with open(tmp, "wb") as f:
+                    np.savez(f, **{f"w{k}": a for k, a in enumerate(self.avg)})
+
+            replace_via(self.run_dir / runs.AVERAGE, write)
+
+    @contextmanager
+    def applied(self):
+        if self.avg is None:
+            yield
+            return
+        raw = self._weights()
+        self._set(self.avg)
+        try:
+            yield
+        finally:
+            self._set(raw)
 
 
 class SuccessEval(BaseCallback):
@@ -24,8 +99,10 @@ class SuccessEval(BaseCallback):
 
     def __init__(self, env_id: str, run_dir: Path, freq: int, n_episodes: int,
                  profiles: list[str], env_kwargs: dict, seed: int = 10_000,
-                 at_start: bool = False, frame_stack: int = 1, on_eval=None):
+                 at_start: bool = False, frame_stack: int = 1, on_eval=None,
+                 average: ActorAverage | None = None):
         super().__init__()
+        self.average = average  # evaluate (and keep in best/) the averaged actor
         self.on_eval = on_eval  # called with each evaluation's row (a sweep reports it)
         self.frame_stack = frame_stack
         self.at_start = at_start
@@ -54,6 +131,10 @@ class SuccessEval(BaseCallback):
         return True
 
     def evaluate(self) -> dict:
+        with self.average.applied() if self.average is not None else nullcontext():
+            return self._evaluate()
+
+    def _evaluate(self) -> dict:
         norm = self.model.get_vec_normalize_env()
         agent = LearnedAgent(self.model, norm if norm is not None and norm.norm_obs else None,
                              frame_stack=self.frame_stack)
@@ -87,11 +168,14 @@ class SuccessEval(BaseCallback):
 
 
 class Checkpoint(BaseCallback):
-    """Model and stats into the run folder every `freq` env steps (the resume point)."""
+    """Model and stats (and the actor's average) into the run folder every `freq` env steps
+    (the resume point)."""
 
-    def __init__(self, run_dir: Path, freq: int, replay_buffer: bool):
+    def __init__(self, run_dir: Path, freq: int, replay_buffer: bool,
+                 average: ActorAverage | None = None):
         super().__init__()
         self.run_dir, self.freq, self.replay_buffer = Path(run_dir), int(freq), replay_buffer
+        self.average = average  # saved beside the model
         self.last = 0
 
     def _on_training_start(self):
@@ -101,6 +185,8 @@ class Checkpoint(BaseCallback):
         if self.num_timesteps - self.last >= self.freq:
             self.last = self.num_timesteps
             runs.save_run_state(self.model, self.run_dir, self.replay_buffer)
+            if self.average is not None:
+                self.average.save()
         return True
 
 

@@ -40,6 +40,10 @@ BLOCK_KEYS = {
     "noise_type": ((str,), "exploration noise of TD3 / SAC actions (rl-zoo's): normal, "
                            "ornstein-uhlenbeck"),
     "noise_std": ((int, float), "std of that noise, in action units"),
+    "actor_average": ((int, float), "env steps the actor's weights are averaged over "
+                                    "(evaluations and best/ use the average; sac, td3)"),
+    "smoothness": ((dict,), "CAPS's spatial term in the actor loss, keys in SMOOTHNESS_KEYS "
+                            "(agents/training/smooth.py; backend sbx, sac or td3)"),
     "backend": ((str,), "the learner library: sb3 (default) or sbx (JAX; sac, td3)"),
 }
 NOISE_TYPES = ("normal", "ornstein-uhlenbeck")  # (agents.training.build.action_noise)
@@ -48,6 +52,10 @@ CURRICULUM_KEYS = {
     "factors": ((dict,), "reward weight name -> factor per growth"),
     "caps": ((dict,), "reward weight name -> the largest value it grows to"),
     "relabel": ((bool,), "recompute the replay buffer's rewards at each growth (SAC, TD3)"),
+}
+SMOOTHNESS_KEYS = {
+    "weight": ((int, float), "weight of the mean squared action gap in the actor loss"),
+    "sigma": ((int, float), "std of the observation noise, in normalized observation units"),
 }
 EVAL_KEYS = {
     "freq": ((int, float), "environment steps between evaluations"),
@@ -168,6 +176,7 @@ def validate(block: dict, algo: str, env_id: str, where: str) -> dict:
                               f"{sorted(EVAL_KEYS)}")
         _check_type(value, EVAL_KEYS[key][0], f"eval.{key}", where)
     _check_pretrain(block.get("pretrain"), where)
+    _check_smoothing(block, algo, backend, where)
     _check_curriculum(block.get("curriculum"), algo, bool(block.get("pretrain")), where)
     norm = block.get("normalize", False)
     if isinstance(norm, dict):
@@ -270,6 +279,30 @@ def _check_pretrain(spec: dict | None, where: str) -> None:
     if spec and spec.get("agent", "feedback") not in AGENTS:
         raise ConfigError(f"{where}: pretrain.agent must be one of {sorted(AGENTS)}, got "
                           f"{spec['agent']!r}")
+
+
+def _check_smoothing(block: dict, algo: str, backend: str, where: str) -> None:
+    """actor_average (sac, td3) and smoothness (sbx's sac, td3: weight, sigma >= 0)."""
+    if "actor_average" in block:
+        if algo == "ppo":
+            raise ConfigError(f"{where}: actor_average averages an off-policy actor (sac, "
+                              f"td3), not {algo!r}")
+        if not block["actor_average"] >= 1:
+            raise ConfigError(f"{where}: key 'actor_average' must be >= 1 env steps, got "
+                              f"{block['actor_average']!r}")
+    spec = block.get("smoothness")
+    if spec is None:
+        return
+    if backend != "sbx" or algo == "ppo":
+        raise ConfigError(f"{where}: smoothness needs backend 'sbx' and sac or td3, got "
+                          f"backend {backend!r}, algo {algo!r}")
+    if set(spec) != set(SMOOTHNESS_KEYS):
+        raise ConfigError(f"{where}: smoothness takes the keys {sorted(SMOOTHNESS_KEYS)}, "
+                          f"got {sorted(spec)}")
+    for key, value in spec.items():
+        _check_type(value, SMOOTHNESS_KEYS[key][0], f"smoothness.{key}", where)
+        if not value >= 0:
+            raise ConfigError(f"{where}: smoothness.{key} must be >= 0, got {value!r}")
 
 
 def _check_curriculum(spec: dict | None, algo: str, pretrain: bool, where: str) -> None:

@@ -16,7 +16,7 @@ from quad_env.files import WriteError
 
 from . import config as cfg
 from .build import build_policy, hyperparameters, make_env
-from .callbacks import Checkpoint, Curriculum, Progress, SuccessEval
+from .callbacks import ActorAverage, Checkpoint, Curriculum, Progress, SuccessEval
 from .provenance import env_record, git_commit, versions
 
 
@@ -82,6 +82,10 @@ def _new_run(algo, env_id, seed, block, conf, overrides, run_dir, threads,
 
 def _build_model(run: Run, env):
     klass = cfg.algo_class(run.algo, cfg.backend_of(run.block))
+    if run.block.get("smoothness"):
+        from .smooth import smooth_class
+
+        klass = smooth_class(run.algo, **run.block["smoothness"])
     if run.resumed:
         from stable_baselines3.common.vec_env import VecNormalize
 
@@ -117,17 +121,22 @@ def _warm_start(run: Run, model, env) -> None:
         runs.write_meta(run.run_dir, run.meta)
 
 
-def _callbacks(run: Run, steps0: int, progress: bool, on_eval) -> tuple[list, SuccessEval | None]:
+def _callbacks(run: Run, steps0: int, progress: bool,
+               on_eval) -> tuple[list, SuccessEval | None, ActorAverage | None]:
     block, total = run.block, run.block["n_timesteps"]
     ev = block.get("eval", {})
     evaluator = None
+    average = (ActorAverage(block["actor_average"], run.run_dir) if block.get("actor_average")
+               else None)
     if ev.get("n_episodes", 0) > 0:
         evaluator = SuccessEval(run.env_id, run.run_dir, ev.get("freq", max(total // 10, 1)),
                                 ev["n_episodes"], ev.get("profiles", ["nominal"]),
                                 block.get("env_kwargs", {}),
                                 at_start=steps0 == 0 and bool(block.get("pretrain")),
-                                frame_stack=block.get("frame_stack", 1), on_eval=on_eval)
-    callbacks = [] if evaluator is None else [evaluator]
+                                frame_stack=block.get("frame_stack", 1), on_eval=on_eval,
+                                average=average)
+    callbacks = [] if average is None else [average]
+    callbacks += [] if evaluator is None else [evaluator]
     if block.get("curriculum"):
         from quad_env.envs.reward import DEFAULT_WEIGHTS
 
@@ -137,19 +146,21 @@ def _callbacks(run: Run, steps0: int, progress: bool, on_eval) -> tuple[list, Su
         callbacks.append(Curriculum(c["every"], c["factors"], c.get("caps"), start,
                                     relabel=bool(c.get("relabel"))))
     callbacks.append(Checkpoint(run.run_dir, block.get("checkpoint_freq", max(total // 10, 1)),
-                                run.save_replay_buffer))
+                                run.save_replay_buffer, average))
     callbacks.append(Progress(total, evaluator, progress))
-    return callbacks, evaluator
+    return callbacks, evaluator, average
 
 
-def _finish(run: Run, model, env, evaluator, status: str, reason: str | None, t0: float,
-            steps0: int) -> None:
+def _finish(run: Run, model, env, evaluator, average, status: str, reason: str | None,
+            t0: float, steps0: int) -> None:
     """Save the model, record the outcome in meta.json, close the env; say how to resume."""
     meta = run.meta
     save_error, problems = None, []
     if model is not None:
         try:
             runs.save_run_state(model, run.run_dir, run.save_replay_buffer)
+            if average is not None:
+                average.save()
         except OSError as exc:  # a full disk: the last checkpoint stands
             save_error = exc
             status = "failed" if status == "done" else status
@@ -225,7 +236,7 @@ def _train(run: Run, command: str, progress: bool, on_eval) -> Path:
     runs.write_meta(run.run_dir, run.meta)
 
     total = run.block["n_timesteps"]
-    model, env, evaluator, t0, steps0 = None, None, None, time.time(), 0
+    model, env, evaluator, average, t0, steps0 = None, None, None, None, time.time(), 0
     status, reason = "failed", None
     try:
         env = make_env(run.env_id, run.block, run.seed)
@@ -243,7 +254,7 @@ def _train(run: Run, command: str, progress: bool, on_eval) -> Path:
                   file=sys.stderr)
             status = "done"
             return run.run_dir
-        callbacks, evaluator = _callbacks(run, steps0, progress, on_eval)
+        callbacks, evaluator, average = _callbacks(run, steps0, progress, on_eval)
         t0 = time.time()
         model.learn(remaining, callback=callbacks, reset_num_timesteps=steps0 == 0,
                     tb_log_name=runs.TENSORBOARD, progress_bar=False)
@@ -262,5 +273,5 @@ def _train(run: Run, command: str, progress: bool, on_eval) -> Path:
         reason = f"{type(exc).__name__}: {exc}"
         raise
     finally:
-        _finish(run, model, env, evaluator, status, reason, t0, steps0)
+        _finish(run, model, env, evaluator, average, status, reason, t0, steps0)
     return run.run_dir

@@ -1,5 +1,6 @@
 """The cost of one gradient step (SAC, TD3) by backend (SB3 on torch, sbx on JAX), network
-size, batch and optimiser.
+size, batch, optimiser and the recipes' options (layer-normalised critics, the smoothness term,
+an actor updated every second step).
 
 Usage: python benchmarks/profiling/profile_gradient_step.py [--steps 400] [--per-call 4]
 
@@ -18,7 +19,8 @@ import time
 import gymnasium as gym
 import numpy as np
 
-CASES = [  # (backend, algo, net_arch, batch, optimizer_kwargs)
+SMOOTH = {"weight": 100.0, "sigma": 0.05}  # the shipped SAC Hover recipe's
+CASES = [  # (backend, algo, net_arch, batch, options: fused, layer_norm, smoothness, policy_delay)
     ("sb3", "sac", [256, 256], 256, {}),
     ("sb3", "sac", [64, 64], 256, {}),
     ("sb3", "sac", [64, 64], 256, {"fused": True}),
@@ -28,7 +30,12 @@ CASES = [  # (backend, algo, net_arch, batch, optimizer_kwargs)
     ("sbx", "sac", [256, 256], 256, {}),
     ("sbx", "sac", [64, 64], 256, {}),
     ("sbx", "sac", [32, 32], 64, {}),
+    ("sbx", "sac", [64, 64], 256, {"layer_norm": True}),
+    ("sbx", "sac", [64, 64], 256, {"layer_norm": True, "smoothness": SMOOTH}),
+    ("sbx", "sac", [64, 64], 256, {"layer_norm": True, "smoothness": SMOOTH,
+                                   "policy_delay": 2}),
     ("sbx", "td3", [64, 64], 256, {}),
+    ("sbx", "td3", [64, 64], 256, {"layer_norm": True, "smoothness": SMOOTH}),
 ]
 
 
@@ -53,23 +60,28 @@ def main() -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from agents.training.backends import algo_class
+    from agents.training.smooth import smooth_class
     from quad_env.extras import installed
 
     torch.set_num_threads(1)
     print(f"# one gradient step, one torch / XLA thread; `python "
           f"benchmarks/profiling/profile_gradient_step.py --steps {a.steps} --per-call "
           f"{a.per_call}`")
-    print("| backend | algo | net | batch | Adam | ms per gradient step |\n"
+    print("| backend | algo | net | batch | options | ms per gradient step |\n"
           "|---|---|---|---:|---|---:|")
     for backend, algo, arch, batch, opt in CASES:
         if backend == "sbx" and not installed("sbx"):
             continue
         pk = {"net_arch": arch}
-        if opt:
-            pk["optimizer_kwargs"] = opt
-        model = algo_class(algo, backend)("MlpPolicy", DummyVecEnv([RandomEnv]),
-                                          batch_size=batch, learning_starts=0, device="cpu",
-                                          policy_kwargs=pk)
+        if opt.get("fused"):
+            pk["optimizer_kwargs"] = {"fused": True}
+        if opt.get("layer_norm"):
+            pk["layer_norm"] = True
+        klass = (smooth_class(algo, **opt["smoothness"]) if "smoothness" in opt
+                 else algo_class(algo, backend))
+        extra = {"policy_delay": opt["policy_delay"]} if "policy_delay" in opt else {}
+        model = klass("MlpPolicy", DummyVecEnv([RandomEnv]), batch_size=batch,
+                      learning_starts=0, device="cpu", policy_kwargs=pk, **extra)
         model.set_logger(configure(None, []))
         model.learn(1000)
         model.train(gradient_steps=a.per_call, batch_size=batch)  # (sbx: compiles)
@@ -78,8 +90,9 @@ def main() -> None:
         for _ in range(calls):
             model.train(gradient_steps=a.per_call, batch_size=batch)
         ms = (time.perf_counter() - t0) / (calls * a.per_call) * 1e3
-        print(f"| {backend} | {algo} | {arch} | {batch} | "
-              f"{'fused' if opt else 'default'} | {ms:.2f} |", flush=True)
+        names = ", ".join(k if k != "policy_delay" else f"actor every {v}"
+                          for k, v in opt.items()) or "-"
+        print(f"| {backend} | {algo} | {arch} | {batch} | {names} | {ms:.2f} |", flush=True)
 
 
 if __name__ == "__main__":

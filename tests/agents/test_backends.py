@@ -1,4 +1,5 @@
-"""The learner backends: configs that name one (and what sbx does not take), sbx's TD3 actor
+"""The learner backends: configs that name one (and what sbx does not take, with the smoothing
+options' checks), sbx's TD3 actor
 on the numpy fast path, a shipped sbx policy without the extra. (SAC on sbx trained through
 train.py, resumed, loaded and evaluated: the tiny SAC run of test_training.py.)"""
 
@@ -23,7 +24,15 @@ def test_configs_name_a_backend_and_what_it_does_not_take_is_refused(tmp_path):
            ({"backend": "sbx", "policy": "AsymmetricMlpPolicy"}, "td3", "MlpPolicy"),
            ({"backend": "sbx", "learning_rate": "lin_1e-3"}, "td3", "constant learning_rate"),
            ({"backend": "sbx", "policy_kwargs": {"optimizer_kwargs": {"fused": True}}}, "td3",
-            "policy_kwargs.optimizer_kwargs' (backend sbx)")]
+            "policy_kwargs.optimizer_kwargs' (backend sbx)"),
+           ({"smoothness": {"weight": 1.0, "sigma": 0.1}}, "sac",
+            "smoothness needs backend 'sbx' and sac or td3, got backend 'sb3'"),
+           ({"backend": "sbx", "smoothness": {"weight": 1.0}}, "sac",
+            "smoothness takes the keys ['sigma', 'weight'], got ['weight']"),
+           ({"backend": "sbx", "smoothness": {"weight": -1.0, "sigma": 0.1}}, "td3",
+            "smoothness.weight must be >= 0, got -1.0"),
+           ({"actor_average": 0}, "sac", "'actor_average' must be >= 1 env steps, got 0"),
+           ({"actor_average": 100}, "ppo", "off-policy actor (sac, td3), not 'ppo'")]
     for changes, algo, match in bad:
         with pytest.raises(cfg.ConfigError, match=re.escape(match)):
             cfg.validate(dict(block, **changes), algo, HOVER, "t")

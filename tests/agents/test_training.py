@@ -76,6 +76,9 @@ def test_tiny_run_writes_a_loadable_self_describing_folder_and_resumes(algo, tmp
         assert type(agent.model).__module__.startswith("sbx.")
         assert agent.model.num_timesteps == meta2["timesteps"]
         assert (run / "replay_buffer.pkl").stat().st_size > 0  # saved for --resume
+        # the recipe's smoothing parts: the actor's average saved beside the model
+        assert conf["config"]["smoothness"] and conf["config"]["actor_average"] > 0
+        assert (run / "actor_average.npz").stat().st_size > 0
         # the numpy actor is the fast path evaluation takes: sbx's deterministic action
         x = np.random.default_rng(0).normal(size=(7, 30)).astype(np.float32) * 2
         want, _ = agent.model.predict(x, deterministic=True)

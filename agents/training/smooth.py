@@ -1,0 +1,61 @@
+"""Smooth policies: CAPS's spatial term added to the actor loss of sbx's SAC and TD3.
+
+(Mysore et al. 2021, "Regularizing action policies for smooth control".) The actor's
+deterministic action at an observation and at that observation plus Gaussian noise should agree:
+
+    loss += weight * mean over the batch of |mu(s) - mu(s + sigma eps)|^2, eps ~ N(0, I),
+
+in the normalized observation's units (VecNormalize's), so that a policy does not answer the
+sensors' noise with rotor commands swinging step to step.
+"""
+
+from __future__ import annotations
+
+ALGOS = ("sac", "td3")
+
+
+def smooth_class(algo: str, weight: float, sigma: float):
+    """sbx's SAC or TD3 with the spatial smoothness term of `weight` at noise `sigma`."""
+    import jax
+    import jax.numpy as jnp
+    import sbx
+
+    def gap(apply, params, observations, mode, key):
+        nearby = observations + sigma * jax.random.normal(key, observations.shape)
+        return weight * jnp.sum((mode - apply(params, nearby)) ** 2, axis=-1).mean()
+
+    @jax.jit
+    def update_sac_actor(actor_state, qf_state, ent_coef_state, observations, key):
+        key, dropout_key, noise_key, smooth_key = jax.random.split(key, 4)
+
+        def actor_loss(params):
+            dist = actor_state.apply_fn(params, observations)
+            actions = dist.sample(seed=noise_key)
+            log_prob = dist.log_prob(actions).reshape(-1, 1)
+            qf_pi = qf_state.apply_fn(qf_state.params, observations, actions,
+                                      rngs={"dropout": dropout_key})
+            ent_coef = ent_coef_state.apply_fn({"params": ent_coef_state.params})
+            loss = (ent_coef * log_prob - jnp.min(qf_pi, axis=0)).mean()
+            mode = lambda p, o: actor_state.apply_fn(p, o).mode()  # noqa: E731
+            return loss + gap(mode, params, observations, dist.mode(), smooth_key), \
+                -log_prob.mean()
+
+        (loss, entropy), grads = jax.value_and_grad(actor_loss, has_aux=True)(actor_state.params)
+        return actor_state.apply_gradients(grads=grads), qf_state, loss, key, entropy
+
+    @jax.jit
+    def update_td3_actor(actor_state, qf_state, observations, key):
+        key, dropout_key, smooth_key = jax.random.split(key, 3)
+
+        def actor_loss(params):
+            actions = actor_state.apply_fn(params, observations)
+            qf_pi = qf_state.apply_fn(qf_state.params, observations, actions,
+                                      rngs={"dropout": dropout_key})
+            return (-jnp.min(qf_pi, axis=0).mean()
+                    + gap(actor_state.apply_fn, params, observations, actions, smooth_key))
+
+        loss, grads = jax.value_and_grad(actor_loss)(actor_state.params)
+        return actor_state.apply_gradients(grads=grads), qf_state, loss, key
+
+    base, update = {"sac": (sbx.SAC, update_sac_actor), "td3": (sbx.TD3, update_td3_actor)}[algo]
+    return type(f"Smooth{base.__name__}", (base,), {"update_actor": staticmethod(update)})

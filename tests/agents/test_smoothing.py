@@ -1,0 +1,129 @@
+"""The off-policy recipe's two smoothing parts: the moving average of the actor's weights
+(`ActorAverage`, SB3 and sbx) and CAPS's spatial term in sbx's actor losses (`smooth_class`).
+(Both through train.py, resumed: the tiny SAC run of test_training.py.)"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from stable_baselines3.common.callbacks import BaseCallback
+
+from agents import runs
+from agents.training.callbacks import ActorAverage
+from quad_env.envs.sb3 import SB3VecEnv
+
+HOVER = "quad_env/Hover-v1"
+
+
+class Record(BaseCallback):
+    """The actor's raw weights after every vector step (after the average's own update)."""
+
+    def __init__(self, average: ActorAverage):
+        super().__init__()
+        self.average, self.seen = average, []
+
+    def _on_step(self) -> bool:
+        self.seen.append(self.average._weights())
+        return True
+
+
+def tiny_model(algo: str, backend: str):
+    from agents.training.backends import algo_class
+
+    env = SB3VecEnv.make(HOVER, 2)
+    return algo_class(algo, backend)("MlpPolicy", env, seed=3, learning_starts=8, batch_size=16,
+                                     policy_kwargs={"net_arch": [8, 8]})
+
+
+SBX = pytest.mark.extra("sbx")
+
+
+@pytest.mark.parametrize("algo,backend", [("sac", "sb3"), ("td3", "sb3"),
+                                          pytest.param("sac", "sbx", marks=SBX),
+                                          pytest.param("td3", "sbx", marks=SBX)])
+def test_the_average_is_the_moving_average_of_the_weights_and_is_applied_only_inside(
+        algo, backend, tmp_path):
+    model = tiny_model(algo, backend)
+    avg = ActorAverage(10, tmp_path)
+    model.learn(60, callback=avg)
+    raw = avg._weights()
+    assert any(not np.allclose(a, r) for a, r in zip(avg.avg, raw, strict=True))  # it lags
+    x = np.random.default_rng(0).normal(size=(5, 30)).astype(np.float32)
+    before, _ = model.predict(x, deterministic=True)
+    with avg.applied():
+        inside = avg._weights()
+        averaged, _ = model.predict(x, deterministic=True)
+    after = avg._weights()
+    for a, i, r, f in zip(avg.avg, inside, raw, after, strict=True):
+        np.testing.assert_allclose(i, a, rtol=1e-6, atol=1e-7)  # the average, applied
+        np.testing.assert_array_equal(f, r)  # the raw weights back, bit for bit
+    assert not np.allclose(averaged, before)
+    np.testing.assert_array_equal(model.predict(x, deterministic=True)[0], before)
+
+
+def test_the_average_follows_its_formula_step_by_step(tmp_path):
+    model = tiny_model("sac", "sb3")
+    avg = ActorAverage(10, tmp_path)
+    rec = Record(avg)
+    model.learn(8, callback=[avg, rec])  # learning_starts 8: the weights never change...
+    for w in rec.seen:
+        for a, x in zip(avg.avg, w, strict=True):
+            np.testing.assert_allclose(a, x, rtol=1e-6)  # ... and the average stays on them
+    avg2 = ActorAverage(10, tmp_path)
+    weights = [w.copy() for w in avg.avg]
+    avg2.init_callback(model)
+    avg2.on_training_start(locals(), globals())
+    shifted = [w + 1.0 for w in weights]
+    avg2._set(shifted)
+    avg2.on_step()
+    for a, w in zip(avg2.avg, weights, strict=True):
+        np.testing.assert_allclose(a, w + 0.2, rtol=1e-6)  # beta = 2 envs / 10 steps
+
+
+def test_a_resumed_run_reads_the_saved_average(tmp_path):
+    model = tiny_model("td3", "sb3")
+    avg = ActorAverage(50, tmp_path)
+    model.learn(40, callback=avg)
+    avg.save()
+    assert (tmp_path / runs.AVERAGE).is_file()
+    again = ActorAverage(50, tmp_path)
+    model.learn(2, callback=again, reset_num_timesteps=False)
+    # read back at the start, then one step of the average on the (unchanged) weights
+    for a, b, w in zip(again.avg, avg.avg, again._weights(), strict=True):
+        np.testing.assert_allclose(a, b + (2 / 50) * (w - b), rtol=1e-5, atol=1e-6)
+
+
+@pytest.mark.extra("sbx")
+@pytest.mark.parametrize("algo", ["sac", "td3"])
+def test_the_spatial_term_makes_the_actor_answer_noise_less(algo):
+    """The same updates on the same batch, with and without the term: with it, the
+    deterministic action moves less under observation noise of the term's sigma."""
+    import jax
+    import jax.numpy as jnp
+
+    from agents.training.smooth import smooth_class
+
+    sigma = 0.3
+    model = smooth_class(algo, 0.0, sigma)("MlpPolicy", SB3VecEnv.make(HOVER, 2), seed=1,
+                                           learning_rate=1e-3,
+                                           policy_kwargs={"net_arch": [32, 32]})
+    obs = jnp.asarray(np.random.default_rng(1).normal(size=(256, 30)), dtype=jnp.float32)
+    probe = obs + sigma * jnp.asarray(np.random.default_rng(2).normal(size=obs.shape),
+                                      dtype=jnp.float32)
+    pol = model.policy
+
+    def mode(state, x):
+        out = state.apply_fn(state.params, x)
+        return out.mode() if algo == "sac" else out
+
+    gaps = {}
+    for weight in (0.0, 100.0):
+        update = smooth_class(algo, weight, sigma).update_actor
+        state, key = pol.actor_state, jax.random.PRNGKey(0)
+        for _ in range(200):
+            if algo == "sac":
+                state, _, _, key, _ = update(state, pol.qf_state, model.ent_coef_state, obs, key)
+            else:
+                state, _, _, key = update(state, pol.qf_state, obs, key)
+        gaps[weight] = float(jnp.mean(jnp.sum((mode(state, obs) - mode(state, probe)) ** 2, -1)))
+    assert gaps[100.0] < 0.5 * gaps[0.0], gaps
