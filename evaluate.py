@@ -31,7 +31,7 @@ except ImportError as exc:
 from agents import interrupts  # noqa: E402
 from agents.baselines import AGENTS  # noqa: E402
 from agents.evaluation.main_job import (  # noqa: E402
-    DEFAULT_AGENTS, MainJob, check_out, make_groups)
+    MainJob, check_out, default_agents, make_groups)
 from agents.learned import AgentLoadError  # noqa: E402
 from agents.loading import NAMES  # noqa: E402
 from agents.runs import FolderBusy  # noqa: E402
@@ -43,10 +43,10 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(description=__doc__.split("\n")[0],
                                 formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     p.add_argument("--agent", nargs="+", metavar="AGENT",
-                   help=f"agents to evaluate: {', '.join(NAMES)} (ppo and sac: the shipped "
+                   help=f"agents to evaluate: {', '.join(NAMES)} (ppo, sac, td3: the shipped "
                         "policies) or a run folder / model file; several allowed (default: "
-                        "ppo, sac, feedforward, feedback; shipped policies that are missing are "
-                        "skipped)")
+                        "every shipped policy of each task (ppo, sac, and td3 on Hover), "
+                        "feedforward, feedback; shipped policies that are missing are skipped)")
     p.add_argument("--env", nargs="+", default=list(quad_env.ENVS), metavar="ID",
                    help=f"env ids, any of {', '.join(quad_env.ENVS)}")
     # ("%(default).0s" prints nothing: it stops argparse from appending "(default: None)")
@@ -89,7 +89,8 @@ def parse(argv):
     if a.out is not None and Path(a.out).exists() and not Path(a.out).is_dir():
         p.error(f"--out {a.out!r} is an existing file; expected a folder (new or existing)")
     try:  # the extras the chosen features need
-        if any(agent not in AGENTS for agent in a.agent or DEFAULT_AGENTS):
+        defaults = [x for env_id in a.env for x in default_agents(env_id)]
+        if any(agent not in AGENTS for agent in a.agent or defaults):
             require("train", "a learned agent (--agent feedback feedforward need none)")
         if not a.no_plots:
             require("plots", "evaluate.py's plots (--no-plots skips them)")

@@ -20,9 +20,9 @@ from .training.config import ALGOS
 POLICY_DIR = Path(__file__).resolve().parent.parent / "policies"
 LEARNED = ALGOS  # a name of an algorithm: its shipped policy
 NAMES = tuple(AGENTS) + LEARNED
-# the shipped policies: every task for PPO and SAC; none yet for TD3 (its recipe misses its
-# targets: docs/training.md)
-SHIPPED = {"ppo": tuple(quad_env.ENVS), "sac": tuple(quad_env.ENVS), "td3": ()}
+# the shipped policies: every task for PPO and SAC; TD3 Hover (TD3 has no recipe for the others)
+SHIPPED = {"ppo": tuple(quad_env.ENVS), "sac": tuple(quad_env.ENVS),
+           "td3": ("quad_env/Hover-v1",)}
 
 
 def shipped_policy(algo: str, env_id: str) -> Path:

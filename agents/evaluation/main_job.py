@@ -15,7 +15,7 @@ import gymnasium as gym
 
 from agents import interrupts, runs
 from agents.learned import AgentLoadError
-from agents.loading import NAMES, load_agent
+from agents.loading import LEARNED, NAMES, SHIPPED, load_agent
 from agents.training.provenance import git_commit
 from quad_env.envs.profiles import PROFILES
 from quad_env.envs.recording import write_rrd
@@ -25,7 +25,13 @@ from .episodes import run_episodes
 from .plots import plot_task
 from .results import episode_row, markdown_table, summarize, write_results
 
-DEFAULT_AGENTS = ("ppo", "sac", "feedforward", "feedback")
+BASELINES = ("feedforward", "feedback")
+
+
+def default_agents(env_id: str) -> tuple[str, ...]:
+    """Every shipped policy for `env_id` (PPO and SAC everywhere, TD3 on Hover), then the
+    analytic baselines."""
+    return (*(a for a in LEARNED if env_id in SHIPPED[a]), *BASELINES)
 RRD_BYTES_PER_STEP = 600  # a recording per episode step: 600 bytes on average in the main job
 RECORD = {"none": (), "first": (0,), "all": True}  # --record -> the episodes logged per group
 
@@ -67,7 +73,7 @@ def make_groups(agents, env_ids, profiles, episodes: int | None, vehicle: str
     an agent asked for by name that cannot be loaded raises AgentLoadError or ValueError."""
     groups, skipped = [], []
     for env_id in env_ids:
-        for spec in agents or DEFAULT_AGENTS:
+        for spec in agents or default_agents(env_id):
             try:
                 agent = load_agent(spec, env_id, vehicle)
             except (AgentLoadError, ValueError) as exc:

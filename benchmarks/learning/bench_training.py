@@ -6,7 +6,7 @@ Usage: python benchmarks/learning/bench_training.py [--algos ppo sac td3]
            [--seeds 0 1 2] [--train] [--runs runs/bench] [--episodes 50]
 
 Seed 0 is the shipped policy (`policies/<algo>/<env>`, trained by exactly that command; TD3
-ships none). Other seeds are run folders `<runs>/<algo>_<task>_s<seed>`; with `--train` a
+ships Hover only). Other seeds are run folders `<runs>/<algo>_<task>_s<seed>`; with `--train` a
 missing one is trained first with the README's command (`python train.py --algo A --env E --seed
 S --run-dir F`), one at a time. Every run is then evaluated on seeded episodes (the envs' own
 success definition): 50 per profile, 100 for the Maneuver (the issue's numbers), seeds 1000 on;
@@ -33,7 +33,7 @@ import numpy as np
 
 from agents.evaluation.episodes import run_episodes
 from agents.learned import LearnedAgent
-from agents.loading import load_agent
+from agents.loading import SHIPPED, load_agent
 from quad_env.registration import VERSION
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -50,8 +50,8 @@ TARGETS = {("ppo", "Hover"): (0.75, 0.95, 0.95), ("ppo", "Circle"): (4, 0.95, 0.
 
 
 def run_folder(algo: str, task: str, seed: int, runs: Path) -> Path:
-    """Seed 0 is the shipped policy where the algorithm ships one (TD3 does not)."""
-    if seed == 0 and algo != "td3":
+    """Seed 0 is the shipped policy where the algorithm ships one for the task."""
+    if seed == 0 and f"quad_env/{task}-v{VERSION}" in SHIPPED[algo]:
         return POLICY_DIR / algo / f"{task}-v{VERSION}"
     return runs / f"{algo}_{task}_s{seed}"
 

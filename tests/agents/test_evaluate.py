@@ -64,6 +64,17 @@ def column(chunks, name):
 SHIPPED_PPO = (POLICY_DIR / "ppo" / "Hover-v1" / "config.yaml").is_file()
 
 
+def test_the_main_job_flies_every_shipped_policy_of_each_task():
+    from agents.evaluation.main_job import default_agents
+
+    assert default_agents(IDS[0]) == ("ppo", "sac", "td3", "feedforward", "feedback")
+    for env_id in IDS[1:]:
+        assert default_agents(env_id) == ("ppo", "sac", "feedforward", "feedback")
+    for env_id in IDS:  # each one named is in policies/
+        for algo in default_agents(env_id)[:-2]:
+            assert (POLICY_DIR / algo / env_id.split("/")[-1] / "config.yaml").is_file()
+
+
 @pytest.mark.long
 def test_evaluate_writes_everything_and_agrees_with_direct_rollouts(tmp_path):
     """(The Circle and the Maneuver: the Hover's 6000-step episodes would double the time and
