@@ -29,7 +29,8 @@ from agents.loading import load_agent  # noqa: E402
 from quad_env.registration import VERSION  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[2]
-ALGOS = ("ppo", "sac")
+ALGOS = ("ppo", "sac")  # side by side per task; other folders (td3, variants): plot_variant
+SUMMARY_COLOURS = {"ppo": "tab:blue", "sac": "tab:red", "td3": "tab:green"}
 SEED_COLOURS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple")
 
 
@@ -141,13 +142,13 @@ def plot_variant(algo: str, task: str, runs: dict, out: Path) -> Path:
 
 
 def plot_summary(runs: dict, out: Path) -> Path:
-    """README: perturbed success against wall-clock, one panel per task, PPO and SAC."""
+    """README: perturbed success against wall-clock, one panel per task, PPO, SAC and TD3."""
     tasks = [t for t in ("Hover", "Circle", "Maneuver")
              if any(k[1] == t and k[0] in ALGOS for k in runs)]
     fig, axes = plt.subplots(1, len(tasks), figsize=(4 * len(tasks), 2.8), squeeze=False)
     for ax, task in zip(axes[0], tasks, strict=True):
         level = None
-        for algo, colour in zip(ALGOS, ("tab:blue", "tab:red"), strict=True):
+        for algo, colour in SUMMARY_COLOURS.items():
             for i, (_, c, warm, ev) in enumerate(runs.get((algo, task), [])):
                 level = level or feedback_level(task, ev)
                 ax.plot((c["wall_s"] + warm) / 60, 100 * c["success_perturbed"], "-", lw=1.2,

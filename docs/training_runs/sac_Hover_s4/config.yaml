@@ -1,53 +1,56 @@
 algo: sac
 env_id: quad_env/Hover-v1
 seed: 4
-conf_file: H.yaml
-overrides: {}
+conf_file: configs/sac.yaml
+overrides:
+  actor_average: 10000
+  smoothness:
+    weight: 100.0
+    sigma: 0.05
+  n_timesteps: 100000
+  policy_delay: 2
 config:
+  policy: MlpPolicy
   backend: sbx
+  n_envs: 16
+  normalize:
+    norm_obs: true
+    norm_reward: false
+    clip_obs: 10.0
+  n_timesteps: 100000
+  learning_rate: 0.0003
+  buffer_size: 100000
+  learning_starts: 10000
   batch_size: 256
-  buffer_size: 150000
-  checkpoint_freq: 50000
-  curriculum:
-    caps:
-      heading_weight: 2.0
-      position_weight: 3.0
-    every: 100000
-    factors:
-      heading_weight: 1.3
-      position_weight: 1.2
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 8
+  policy_delay: 2
   ent_coef: auto_0.05
+  target_entropy: -6.0
+  policy_kwargs:
+    net_arch:
+    - 64
+    - 64
+    activation_fn: tanh
+    layer_norm: true
+  smoothness:
+    weight: 100.0
+    sigma: 0.05
+  actor_average: 10000
+  max_episode_steps: 500
   env_kwargs:
-    guided_start_fraction: 0.5
-    max_pos_err: 1.0
     profile: perturbed
+    max_pos_err: 1.0
+    guided_start_fraction: 0.5
   eval:
     freq: 12500
     n_episodes: 50
     profiles:
     - nominal
     - perturbed
-  gamma: 0.99
-  gradient_steps: 8
-  learning_rate: 0.0003
-  learning_starts: 10000
-  max_episode_steps: 500
-  n_envs: 16
-  n_timesteps: 150000
-  normalize:
-    clip_obs: 10.0
-    norm_obs: true
-    norm_reward: false
-  policy: MlpPolicy
-  policy_kwargs:
-    activation_fn: tanh
-    layer_norm: true
-    net_arch:
-    - 64
-    - 64
-  target_entropy: -6.0
-  tau: 0.005
-  train_freq: 1
+  checkpoint_freq: 50000
 env:
   defaults:
     vehicle: ae352
