@@ -67,21 +67,36 @@ quad_env/Hover-v1:
   checkpoint_freq: 50000
 
 quad_env/Circle-v1:
-  <<: [*warm, *base]
-  # from scratch (former reward): 100 % / 100 % first at 1.35 M steps, 50 min here; best of
-  # 2.5 M at 2.1 M (97.5 min). Now a warm start from the feedback baseline over whole 65 s
-  # episodes (from 15 s ones the clone had not seen the second half of the lap: 0 % / 38 %),
-  # then SAC. SAC crashed the clone within 10,000 steps at lr 1e-4 and at 1e-5, and also when
-  # its actor was held for the first 4,000 gradient steps while the critics learned: best/ is
-  # the warm start (evaluated before the first update)
+  # from scratch, the Hover recipe's parts (above): sbx, smoothness term, actor average, half
+  # the episodes on the reference. 10 s episodes from random times of the lap, ended 1 m or
+  # 60 deg off, starts 1.5x as far off as evaluated, heading weight 1.0 (PPO Circle's). The
+  # same without the smoothness term and the guided starts: 0 % / 0 % to 900 k steps. The
+  # warm start this block had: configs/experiments/
+  policy: MlpPolicy
+  backend: sbx
   n_envs: 16
-  n_timesteps: !!float 3e4
-  max_episode_steps: 3250
-  learning_rate: !!float 1e-5
-  pretrain: {agent: feedback, timesteps: !!float 1e6, epochs: 20, action_noise: 0.03}
-  env_kwargs: {profile: perturbed, random_start_time: false}
-  eval: {freq: 10000, n_episodes: 16, profiles: [nominal, perturbed]}
-  checkpoint_freq: 10000
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  n_timesteps: !!float 4e5
+  learning_rate: !!float 3e-4
+  buffer_size: 400000
+  learning_starts: 10000
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 8
+  policy_delay: 2
+  ent_coef: auto_0.05
+  target_entropy: -6.0
+  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, layer_norm: true}
+  smoothness: {weight: 100.0, sigma: 0.05}
+  actor_average: 10000
+  max_episode_steps: 500  # evaluated over the full 65 s from t = 0
+  env_kwargs: {profile: perturbed, random_start_time: true, start_spread: 1.5,
+               heading_weight: 1.0, max_pos_err: 1.0, max_yaw_err_deg: 60,
+               guided_start_fraction: 0.5}
+  eval: {freq: 25000, n_episodes: 32, profiles: [nominal, perturbed]}
+  checkpoint_freq: 50000
 
 quad_env/Maneuver-v1:
   <<: [*warm, *base]
