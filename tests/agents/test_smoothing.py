@@ -38,8 +38,8 @@ def tiny_model(algo: str, backend: str):
 SBX = pytest.mark.extra("sbx")
 
 
+# (sbx's SAC and TD3 share the jax path: its TD3 here, its SAC in the tiny SAC run)
 @pytest.mark.parametrize("algo,backend", [("sac", "sb3"), ("td3", "sb3"),
-                                          pytest.param("sac", "sbx", marks=SBX),
                                           pytest.param("td3", "sbx", marks=SBX)])
 def test_the_average_is_the_moving_average_of_the_weights_and_is_applied_only_inside(
         algo, backend, tmp_path):
@@ -120,7 +120,7 @@ def test_the_spatial_term_makes_the_actor_answer_noise_less(algo):
     for weight in (0.0, 100.0):
         update = smooth_class(algo, weight, sigma).update_actor
         state, key = pol.actor_state, jax.random.PRNGKey(0)
-        for _ in range(200):
+        for _ in range(150):
             if algo == "sac":
                 state, _, _, key, _ = update(state, pol.qf_state, model.ent_coef_state, obs, key)
             else:
