@@ -2,13 +2,7 @@ algo: sac
 env_id: quad_env/Hover-v1
 seed: 2
 conf_file: configs/sac.yaml
-overrides:
-  actor_average: 10000
-  smoothness:
-    weight: 100.0
-    sigma: 0.05
-  n_timesteps: 100000
-  policy_delay: 2
+overrides: {}
 config:
   policy: MlpPolicy
   backend: sbx
@@ -19,13 +13,14 @@ config:
     clip_obs: 10.0
   n_timesteps: 100000
   learning_rate: 0.0003
-  buffer_size: 150000
+  buffer_size: 100000
   learning_starts: 10000
   batch_size: 256
   tau: 0.005
   gamma: 0.99
   train_freq: 1
   gradient_steps: 8
+  policy_delay: 2
   ent_coef: auto_0.05
   target_entropy: -6.0
   policy_kwargs:
@@ -34,19 +29,15 @@ config:
     - 64
     activation_fn: tanh
     layer_norm: true
+  smoothness:
+    weight: 100.0
+    sigma: 0.05
+  actor_average: 10000
   max_episode_steps: 500
   env_kwargs:
     profile: perturbed
     max_pos_err: 1.0
     guided_start_fraction: 0.5
-  curriculum:
-    every: 100000
-    factors:
-      position_weight: 1.2
-      heading_weight: 1.3
-    caps:
-      position_weight: 3.0
-      heading_weight: 2.0
   eval:
     freq: 12500
     n_episodes: 50
@@ -54,11 +45,6 @@ config:
     - nominal
     - perturbed
   checkpoint_freq: 50000
-  actor_average: 10000
-  smoothness:
-    weight: 100.0
-    sigma: 0.05
-  policy_delay: 2
 env:
   defaults:
     vehicle: ae352

@@ -2,13 +2,7 @@ algo: sac
 env_id: quad_env/Hover-v1
 seed: 3
 conf_file: configs/sac.yaml
-overrides:
-  actor_average: 10000
-  smoothness:
-    weight: 100.0
-    sigma: 0.05
-  n_timesteps: 100000
-  policy_delay: 2
+overrides: {}
 config:
   policy: MlpPolicy
   backend: sbx
