@@ -1,7 +1,7 @@
 algo: sac
 env_id: quad_env/Circle-v1
 seed: 1
-conf_file: sac_circle.yaml
+conf_file: configs/sac.yaml
 overrides: {}
 config:
   policy: MlpPolicy
@@ -29,6 +29,10 @@ config:
     - 64
     activation_fn: tanh
     layer_norm: true
+  smoothness:
+    weight: 100.0
+    sigma: 0.05
+  actor_average: 10000
   max_episode_steps: 500
   env_kwargs:
     profile: perturbed
@@ -38,10 +42,6 @@ config:
     max_pos_err: 1.0
     max_yaw_err_deg: 60
     guided_start_fraction: 0.5
-  actor_average: 10000
-  smoothness:
-    weight: 100.0
-    sigma: 0.05
   eval:
     freq: 25000
     n_episodes: 32
