@@ -81,7 +81,7 @@ class QuadCore:
     def __init__(self, task: str | Task, n: int, *, vehicle="ae352", profile="nominal",
                  profile_overrides=None, control_hz: float = 50.0, substeps: int = 1,
                  integrator: str = "rk4", action_type: str = "normalized",
-                 random_start_time: bool = False, start_spread: float | None = None,
+                 random_start_time: bool | float = False, start_spread: float | None = None,
                  start_ranges: dict | None = None, guided_start_fraction: float = 0.0,
                  action_history: int = 0, filtered_obs: bool = False,
                  privileged_obs: bool = False,
@@ -114,7 +114,15 @@ class QuadCore:
         self.dt = 1.0 / control_hz
         substeps = arguments.number("substeps", substeps, low=1, integer=True)
         integ = dynamics.check_integration(self.dt, substeps, integrator)
-        arguments.flag("random_start_time", random_start_time)
+        # a share of the episodes at a random time of the reference, the rest at t = 0
+        if isinstance(random_start_time, bool | np.bool_):
+            self.random_start_share = float(random_start_time)
+        elif isinstance(random_start_time, int | float | np.integer | np.floating):
+            self.random_start_share = arguments.number("random_start_time", random_start_time,
+                                                       low=0.0, high=1.0)
+        else:
+            raise TypeError(f"random_start_time must be True, False or a share in [0, 1], got "
+                            f"{random_start_time!r}")
         self.start_spread = (self.profile.start_spread if start_spread is None
                              else arguments.number("start_spread", start_spread, low=0.0,
                                                    high=MAX_START_SPREAD))
@@ -137,7 +145,7 @@ class QuadCore:
             raise ValueError(f"heading_reward must be one of {list(HEADING_REWARDS)}, got "
                              f"{heading_reward!r}")
         self.heading_reward = heading_reward
-        span = task.reference.start_span if random_start_time else 0.0
+        span = task.reference.start_span if self.random_start_share > 0 else 0.0
         self._check_fits(span, control_hz, profile)
         self.w_hover = self.params.hover_rotor_speed
         self.w_max = self.params.omega_max
@@ -266,6 +274,7 @@ class QuadCore:
         sc[L.S_SUBSTEP_DT] = self.dt / substeps  # the substep h of motor_decay(p, h)
         sc[L.S_SPAN_STEPS] = span / self.dt  # start rows: floor(uniform draw * this)
         sc[L.S_GUIDED] = self.guided_start_fraction
+        sc[L.S_RANDOM_SHARE] = self.random_start_share
         return sc
 
     def _allocate(self) -> None:

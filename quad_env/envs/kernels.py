@@ -471,9 +471,11 @@ def _mismatch(x, start_consts, packed, pa):
 @inline
 def _reset_one(i, x, ref0, start_consts, packed, packed_all, state, episode, delay, lanes):
     """A new episode for vehicle i from the uniform draws x: start at reference row
-    floor(x[DRAW_START] S_SPAN_STEPS), start state, parameter mismatch, mean wind, a cleared
-    episode buffer."""
-    k = int(math.floor(x[L.DRAW_START] * start_consts[L.S_SPAN_STEPS]))  # on the control grid
+    floor(u / f S_SPAN_STEPS) for a draw u = x[DRAW_START] below the random share f
+    (S_RANDOM_SHARE), else row 0; start state, parameter mismatch, mean wind, a cleared
+    episode buffer. f = 1 gives floor(u S_SPAN_STEPS), bit for bit."""
+    u, f = x[L.DRAW_START], start_consts[L.S_RANDOM_SHARE]
+    k = int(math.floor(u / f * start_consts[L.S_SPAN_STEPS])) if u < f else 0  # control grid
     s = state[i]
     air = _start_state(x, ref0[k], start_consts, s)
     for q in range(4):

@@ -130,6 +130,7 @@ RW_POS, RW_VEL, RW_HEAD, RW_ALIVE, RW_RATE, RW_EFFORT, RW_CRASH = range(E_WEIGHT
 # spreads are already scaled by the start_spread factor
 (S_POS_SPREAD, S_VEL_SPREAD, S_ATT_SPREAD, S_RATE_SPREAD, S_YAW_SPREAD, S_ON_GROUND,
  S_W_HOVER, S_AIRBORNE_H, S_RANDOMIZE, S_MASS, S_INERTIA, S_KT, S_KM, S_TAU,
- S_WIND, S_SUBSTEP_DT, S_SPAN_STEPS, S_GUIDED) = range(18)
-S_DIM = 18  # S_SUBSTEP_DT: dt / substeps [s]; S_SPAN_STEPS: start rows span, in steps;
-# S_GUIDED: the fraction of episodes that start on the reference, at rest, level
+ S_WIND, S_SUBSTEP_DT, S_SPAN_STEPS, S_GUIDED, S_RANDOM_SHARE) = range(19)
+S_DIM = 19  # S_SUBSTEP_DT: dt / substeps [s]; S_SPAN_STEPS: start rows span, in steps;
+# S_GUIDED: the fraction of episodes that start on the reference, at rest, level;
+# S_RANDOM_SHARE: the fraction that starts at a random time (the others at t = 0)

@@ -97,7 +97,9 @@ ENV_DOC = """
     +/-0.2 s m in position, +/-0.2 s m/s in velocity, +/-10 s deg roll and pitch, +/-15 s deg
     yaw, +/-0.3 s rad/s body rates. `random_start_time=True` starts at a uniformly drawn time
     of the reference on the control grid (Maneuver: its 37 s; Circle: the lead-in and one lap):
-    the training curriculum. (The reference is tabulated per control step; times are k dt.)
+    the training curriculum; a share f in [0, 1] instead starts that share of the episodes so
+    and the others at t = 0 (True is 1, False 0). (The reference is tabulated per control
+    step; times are k dt.)
     Training starts: `start_ranges` replaces the half-widths above at s = 1 (keys `pos_m`,
     `vel_mps`, `tilt_deg` (roll and pitch each), `rate_radps`, `yaw_deg`); with
     `guided_start_fraction` f, a fraction f of the episodes starts on the reference itself
@@ -130,7 +132,7 @@ ENV_DOC = """
     | integrator | "rk4" | "rk4", "report" or "euler" |
     | action_type | "normalized" | or "rotor_speed" (rad/s) |
     | start_spread | profile's | scale of the random start offsets, 0 to 10 |
-    | random_start_time | False | start at a random time of the reference |
+    | random_start_time | False | start at a random time of the reference (or that share of the episodes) |
     | start_ranges | None | start offset half-widths replacing the task's (Starting State) |
     | guided_start_fraction | 0 | share of episodes that start on the reference |
     | max_pos_err | None | terminate beyond this position error [m] |
@@ -174,8 +176,8 @@ ENV_DOC = """
         10 deg yaw offset cost PPO Hover policies little, and failed their 5 deg bound
       - training options, off by default (the defaults are the same env, bit for bit):
         `action_history`, `privileged_obs`, `start_ranges`, `guided_start_fraction`,
-        `max_pos_err`, the reward weights and `set_reward_weights`; later `max_yaw_err_deg`
-        and `filtered_obs`
+        `max_pos_err`, the reward weights and `set_reward_weights`; later `max_yaw_err_deg`,
+        `filtered_obs` and a share for `random_start_time`
 """
 
 

@@ -182,6 +182,26 @@ def test_start_ranges_replace_the_tasks_spreads_and_guided_starts_sit_on_the_ref
         gym.make(HOVER, guided_start_fraction=1.5)
 
 
+def test_random_start_time_as_a_share_starts_the_rest_at_t0():
+    """True and 1.0, False and 0.0 are the same env bit for bit; a share f starts about f of
+    the episodes at random times over the whole span, the others at t = 0."""
+    maneuver, n = "quad_env/Maneuver-v1", 2000
+    for flag, share in ((True, 1.0), (False, 0.0)):
+        _, a = rollout(maneuver, profile="perturbed", random_start_time=flag)
+        _, b = rollout(maneuver, profile="perturbed", random_start_time=share)
+        assert len(a) == len(b)
+        for (oa, ra, *_), (ob, rb, *_) in zip(a, b, strict=True):
+            assert np.array_equal(oa, ob) and ra == rb
+    env, _ = rollout(maneuver, n=n, profile="perturbed", random_start_time=0.3)
+    t = env.unwrapped.core.t
+    span = env.unwrapped.core.task.reference.start_span
+    assert 0.65 < np.mean(t == 0) < 0.75
+    assert t.max() > 0.95 * span and t.max() < span
+    for bad, kind in (("yes", TypeError), (1.5, ValueError), (-0.1, ValueError)):
+        with pytest.raises(kind, match="random_start_time"):
+            gym.make(maneuver, random_start_time=bad)
+
+
 def test_max_pos_err_ends_the_episode_as_a_crash_beyond_the_sphere():
     env = gym.make(HOVER, max_pos_err=0.3)
     env.reset(seed=0)
