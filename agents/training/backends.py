@@ -23,15 +23,23 @@ def check(algo: str, backend: str) -> None:
         raise ValueError(f"backend {backend!r} trains {list(ALGOS[backend])}, not {algo!r}")
 
 
-def algo_class(algo: str, backend: str = "sb3"):
-    """The class that trains `algo` with `backend` (ValueError for a pair not offered)."""
+def algo_class(algo: str, backend: str = "sb3", smoothness: dict | None = None):
+    """The class that trains `algo` with `backend` (ValueError for a pair not offered); with
+    `smoothness` ({weight, sigma}; sbx) the one with CAPS's term in its actor loss
+    (`agents.training.smooth`)."""
     check(algo, backend)
     if backend == "sbx":
         require("sbx", "backend sbx")
         os.environ.setdefault("XLA_FLAGS", XLA_ONE_THREAD)  # read when jax first loads
+        if smoothness:
+            from .smooth import smooth_class
+
+            return smooth_class(algo, **smoothness)
         import sbx
 
         return {"sac": sbx.SAC, "td3": sbx.TD3}[algo]
+    if smoothness:
+        raise ValueError(f"smoothness needs backend 'sbx', got {backend!r}")
     import stable_baselines3 as sb3
 
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]

@@ -86,12 +86,13 @@ class ConfigError(ValueError):
     """A config file or override that is not valid; the message names the key and the file."""
 
 
-def algo_class(algo: str, backend: str = "sb3"):
-    """The class for an algorithm name (SB3's, or sbx's with backend "sbx")."""
+def algo_class(algo: str, backend: str = "sb3", smoothness: dict | None = None):
+    """The class for an algorithm name (SB3's, or sbx's with backend "sbx", with the smoothness
+    term when given)."""
     if algo not in ALGOS:
         raise ConfigError(f"unknown algorithm {algo!r}; expected one of {list(ALGOS)}")
     try:
-        return backends.algo_class(algo, backend)
+        return backends.algo_class(algo, backend, smoothness)
     except ValueError as exc:
         raise ConfigError(str(exc)) from exc
 

@@ -11,8 +11,6 @@ sensors' noise with rotor commands swinging step to step.
 
 from __future__ import annotations
 
-ALGOS = ("sac", "td3")
-
 
 def smooth_class(algo: str, weight: float, sigma: float):
     """sbx's SAC or TD3 with the spatial smoothness term of `weight` at noise `sigma`."""

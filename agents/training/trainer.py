@@ -81,11 +81,7 @@ def _new_run(algo, env_id, seed, block, conf, overrides, run_dir, threads,
 
 
 def _build_model(run: Run, env):
-    klass = cfg.algo_class(run.algo, cfg.backend_of(run.block))
-    if run.block.get("smoothness"):
-        from .smooth import smooth_class
-
-        klass = smooth_class(run.algo, **run.block["smoothness"])
+    klass = cfg.algo_class(run.algo, cfg.backend_of(run.block), run.block.get("smoothness"))
     if run.resumed:
         from stable_baselines3.common.vec_env import VecNormalize
 

@@ -60,7 +60,6 @@ def main() -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
     from agents.training.backends import algo_class
-    from agents.training.smooth import smooth_class
     from quad_env.extras import installed
 
     torch.set_num_threads(1)
@@ -77,8 +76,7 @@ def main() -> None:
             pk["optimizer_kwargs"] = {"fused": True}
         if opt.get("layer_norm"):
             pk["layer_norm"] = True
-        klass = (smooth_class(algo, **opt["smoothness"]) if "smoothness" in opt
-                 else algo_class(algo, backend))
+        klass = algo_class(algo, backend, opt.get("smoothness"))
         extra = {"policy_delay": opt["policy_delay"]} if "policy_delay" in opt else {}
         model = klass("MlpPolicy", DummyVecEnv([RandomEnv]), batch_size=batch,
                       learning_starts=0, device="cpu", policy_kwargs=pk, **extra)
