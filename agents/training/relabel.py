@@ -4,8 +4,8 @@ rewards at every curriculum step; without it, old transitions keep paying the ol
 
 The terms come from the training env (`quad_env.envs.sb3.SB3VecEnv.reward_terms`, in
 `layout.REWARD_KEYS` order). Only terms linear in their weight can be rescaled: position,
-velocity, heading and alive (the rate and effort terms are capped, and the terminal term holds
-the crash penalty and the Maneuver's landing bonus together).
+velocity, heading, alive and takeoff (the rate and effort terms are capped, and the terminal
+term holds the crash penalty and the Maneuver's landing bonus together).
 """
 
 from __future__ import annotations
@@ -17,7 +17,8 @@ from quad_env.envs.layout import REWARD_KEYS
 
 # reward weight -> the reward term it scales (linearly)
 LINEAR_TERMS = {"position_weight": "position", "velocity_weight": "velocity",
-                "heading_weight": "heading", "alive_weight": "alive"}
+                "heading_weight": "heading", "alive_weight": "alive",
+                "takeoff_weight": "takeoff"}
 
 
 def terms_env(venv):
@@ -30,10 +31,10 @@ def terms_env(venv):
 
 class TermReplayBuffer(ReplayBuffer):
     """SB3's ReplayBuffer plus the reward terms of every transition (`terms`, float32, shape
-    (buffer_size, n_envs, 7)), all at the weights `weights` (the linear ones). `attach(env)`
-    names the env whose `reward_terms` are read at each `add` (scaled to `weights` where the env
-    paid other weights); `relabel(weights)` rescales the stored terms to new weights and
-    recomputes the stored rewards as their sum."""
+    (buffer_size, n_envs, len(REWARD_KEYS))), all at the weights `weights` (the linear ones).
+    `attach(env)` names the env whose `reward_terms` are read at each `add` (scaled to
+    `weights` where the env paid other weights); `relabel(weights)` rescales the stored terms
+    to new weights and recomputes the stored rewards as their sum."""
 
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)

@@ -196,20 +196,26 @@ def _lane_inputs(buf, j):
 
 
 @inline
-def _lane_finish(buf, j, s, w, z0, vz0, ground):
-    """Normalise the quaternion of the new state s, apply the ground plane (z0, vz0: height
-    and vertical speed before the substep), and store s and the rotor speeds w into lane j."""
+def _lane_finish(buf, j, s, w, s0, ground):
+    """Normalise the quaternion of the new state s, apply the ground plane (s0: the state
+    before the substep), and store s and the rotor speeds w into lane j."""
     qn = math.sqrt(s[6] * s[6] + s[7] * s[7] + s[8] * s[8] + s[9] * s[9])
     s = (s[0], s[1], s[2], s[3], s[4], s[5], s[6] / qn, s[7] / qn, s[8] / qn, s[9] / qn,
          s[10], s[11], s[12])
-    if ground and s[2] < 0.0:
-        # Ground plane z = 0: no penetration, no bounce, friction stops sliding.
-        airborne = z0 > 0.0 or vz0 < 0.0
+    if ground and (s[2] < 0.0 or (s[2] == 0.0 and s[5] < 0.0)):
+        # Ground plane z = 0: no penetration, no bounce, friction stops sliding. A vehicle that
+        # rested on it keeps its place and attitude (the substep's creep from forces and
+        # torques the ground takes up is undone); one that touched down keeps where it hit.
+        airborne = s0[2] > 0.0 or s0[5] < 0.0
         t = L_TOUCH * LANES + j
         if airborne and s[5] < 0.0 and math.isnan(buf[t]):
             buf[t] = -s[5]
-        s = (s[0], s[1], 0.0, 0.0, 0.0, max(s[5], 0.0), s[6], s[7], s[8], s[9],
-             0.0, 0.0, 0.0)
+        if airborne:
+            s = (s[0], s[1], 0.0, 0.0, 0.0, max(s[5], 0.0), s[6], s[7], s[8], s[9],
+                 0.0, 0.0, 0.0)
+        else:
+            s = (s0[0], s0[1], 0.0, 0.0, 0.0, max(s[5], 0.0), s0[6], s0[7], s0[8], s0[9],
+                 0.0, 0.0, 0.0)
     _lane_store(buf, j, s, w)
 
 
@@ -224,21 +230,21 @@ def _substep_rk4(buf, j, h, drag, ground):
     k3 = derivative(p, _axpy(s, 0.5 * h, k2), wb, fe, te, drag)
     wc = _lag(w, c, e_full)
     k4 = derivative(p, _axpy(s, h, k3), wc, fe, te, drag)
-    _lane_finish(buf, j, _rk4_sum(s, h, k1, k2, k3, k4), wc, s[2], s[5], ground)
+    _lane_finish(buf, j, _rk4_sum(s, h, k1, k2, k3, k4), wc, s, ground)
 
 
 @inline
 def _substep_report(buf, j, h, drag, ground):
     p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(buf, j)
     k = derivative(p, s, _lag(w, c, e_start), fe, te, drag)
-    _lane_finish(buf, j, _report_step(s, h, k), _lag(w, c, e_full), s[2], s[5], ground)
+    _lane_finish(buf, j, _report_step(s, h, k), _lag(w, c, e_full), s, ground)
 
 
 @inline
 def _substep_euler(buf, j, h, drag, ground):
     p, s, w, c, fe, te, e_start, e_half, e_full = _lane_inputs(buf, j)
     k = derivative(p, s, _lag(w, c, e_start), fe, te, drag)
-    _lane_finish(buf, j, _axpy(s, h, k), _lag(w, c, e_full), s[2], s[5], ground)
+    _lane_finish(buf, j, _axpy(s, h, k), _lag(w, c, e_full), s, ground)
 
 
 @kernel

@@ -28,14 +28,14 @@ from ..tasks import checks as C
 from ..threads import DONE, atomic_add, claim
 from . import layout as L
 from .observation import observe
-from .reward import flight_terms, landing_bonus
+from .reward import flight_terms, landing_bonus, takeoff_term
 from .tracking import tracking_errors
 
 # info rows: floats, counts, flags
 _row = L.INFO_ROW
 I_T, I_POS_ERR, I_YAW_ERR = _row["t"], _row["pos_err"], _row["yaw_err"]
 I_TD_SPEED = _row["touchdown_speed"]
-I_R0 = _row["reward_position"]  # the 7 reward components follow in REWARD_KEYS order
+I_R0 = _row["reward_position"]  # the 8 reward components follow in REWARD_KEYS order
 (I_RMSE, I_MAX_ERR, I_MAX_HEAD, I_ENERGY, I_BATTERY, I_TD_FINAL, I_RETURN) = (
     _row[k] for k in ("pos_rmse", "max_pos_err", "max_heading_err_deg", "energy_wh",
                    "battery_fraction", "touchdown_speed_final", "episode_return"))
@@ -180,7 +180,7 @@ def _metrics(i, episode, err, yaw_err, w, rew, landed, env_consts):
 
 @inline
 def _write_info(i, info, counts, flags, t, err, yaw_err, touch, td, phase, crashed, landed,
-                r0, r1, r2, r3, r4, r5, r6):
+                r0, r1, r2, r3, r4, r5, r6, r7):
     """Vehicle i's step keys into its column of the info arrays."""
     info[I_T, i] = t
     info[I_POS_ERR, i] = err
@@ -192,6 +192,7 @@ def _write_info(i, info, counts, flags, t, err, yaw_err, touch, td, phase, crash
     flags[I_LANDED, i] = landed
     info[I_R0, i], info[I_R0 + 1, i], info[I_R0 + 2, i], info[I_R0 + 3, i] = r0, r1, r2, r3
     info[I_R0 + 4, i], info[I_R0 + 5, i], info[I_R0 + 6, i] = r4, r5, r6
+    info[I_R0 + 7, i] = r7
 
 
 @inline
@@ -250,7 +251,11 @@ def _evaluate_one(i, j, lane, state, episode, noise, noise_idx, ref, ends, task_
     if task_consts[C.C_ON_GROUND] > 0:
         r6 += _landing(i, s, touch, rot[8], t, dt, landed, crash_td, episode, acc, task_consts,
                        env_consts[L.E_R_MAX])
-    rew = r0 + r1 + r2 + r3 + r4 + r5 + r6
+    r7 = 0.0
+    if (env_consts[L.RW_TAKEOFF] > 0 and task_consts[C.C_ON_GROUND] > 0 and s[2] <= 0.0
+            and episode[i, L.EP_AIRBORNE] < 0.5 and phase < task_consts[C.C_PH_LINE1]):
+        r7 = takeoff_term(w, env_consts[L.E_W_HOVER], env_consts)
+    rew = r0 + r1 + r2 + r3 + r4 + r5 + r6 + r7
     C.check_step(task_consts, acc, t, dt, s[0:3], s[3:6], yaw_err, heading, e_pos, phase)
     _metrics(i, episode, err, yaw_err, w, rew, landed, env_consts)
     reward[i] = rew
@@ -259,7 +264,7 @@ def _evaluate_one(i, j, lane, state, episode, noise, noise_idx, ref, ends, task_
     # as gymnasium's TimeLimit: truncated at the limit even where also terminated
     trunc[i] = steps_max > 0 and episode[i, L.EP_STEPS] >= steps_max
     _write_info(i, info, counts, flags, t, err, yaw_err, touch, td, phase, crashed, landed,
-                r0, r1, r2, r3, r4, r5, r6)
+                r0, r1, r2, r3, r4, r5, r6, r7)
     _summary(i, episode, task_consts, env_consts, crashed, info, counts, flags)
     observe(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, q, episode, ref, ends,
             env_consts, obs_lo, obs, env_consts[L.E_ERR_DECAY])

@@ -78,7 +78,12 @@ ENV_DOC = """
     position = (exp(-|e_p| / 0.25 m) + exp(-|e_p| / 0.05 m)) / 2, velocity = 0.3 exp(-|e_v| / 0.5 m/s),
     heading = 0.2 exp(-|e_yaw| / 0.07 rad) + 0.2 (1 - |e_yaw| / pi) (e_yaw in [-pi, pi]; v0 and
     `heading_reward="cosine"`: + 0.1 (1 + cos e_yaw), which has no gradient at 180 deg), alive = 0.2, rates = -min(0.02 |omega|^2, 0.05),
-    effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash;
+    effort = -min(0.05 mean(a^2), 0.05) (a relative to hover), terminal = -10 on a crash,
+    takeoff = -w max(1 - min_i w_i^2 / (1.2 w_hover^2), 0) (Maneuver, `takeoff_weight` w,
+    default 0: off; zero once every rotor gives 1.2 times its share of the nominal weight) on
+    the pad before the first climb above 0.2 m, until the first line begins: the ground holds
+    the vehicle, so no other term changes with the rotor speeds there (a slope for learners
+    that need one to lift off);
     Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 37 s) to 60 s), q =
     exp(-max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2), ramp = clip(1 - (37 s - t) / 2 s, 0, 1):
     landing softly is worth as much as flying on, and landing ahead of the reference's
@@ -86,7 +91,8 @@ ENV_DOC = """
     least 0.1, so crashing early never pays.
     The weights are keyword arguments (Gymnasium's `*_weight` convention), defaults as above:
     `position_weight` 1, `velocity_weight` 0.3, `heading_weight` 0.4, `alive_weight` 0.2,
-    `rate_weight` 0.02, `effort_weight` 0.05 (the caps 0.05 stay), `crash_penalty` 10; the
+    `rate_weight` 0.02, `effort_weight` 0.05 (the caps 0.05 stay), `crash_penalty` 10,
+    `takeoff_weight` 0; the
     landing bonus pays the best step of the weights given. `set_reward_weights(**w)` changes
     them from the next step on (a training curriculum).
 
@@ -140,7 +146,7 @@ ENV_DOC = """
     | action_history | 0 | append the last k actions to the observation |
     | filtered_obs | False | append the filtered block (a state estimate) |
     | privileged_obs | False | append the privileged block (for critics) |
-    | position_weight ... crash_penalty | see Rewards | the reward's weights |
+    | position_weight ... takeoff_weight | see Rewards | the reward's weights |
     | heading_reward | "linear" | the broad heading term: "linear" (v1) or "cosine" (v0) |
     | render_mode | None | "rgb_array" (frames, `quad_env.envs.rendering`) or "human" (live rerun viewer) |
     | render_size | (640, 480) | frame width and height [pixels] |
@@ -157,7 +163,8 @@ ENV_DOC = """
       cosine's vanishes at 180 deg (a PPO Circle policy flew the lap nose-backwards there).
       Equal at e_yaw = 0 and 180 deg. The -v0 ids stay registered with their reward
       (`heading_reward="cosine"`); the scripts (train, evaluate, sweep) take -v1 ids only and
-      name the -v1 id when given a -v0 one.
+      name the -v1 id when given a -v0 one. Later, off by default (the same env bit for bit):
+      `takeoff_weight`, and `info["reward_takeoff"]` (0 unless it is set).
     - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):
       - the Maneuver's landing bonus counts from the reference's touchdown and fades out for
         earlier touchdowns; its quality is exp(-max(v_td - v_ok, 0) / v_max) exp(-d_pad / 0.2)

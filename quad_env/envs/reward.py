@@ -25,8 +25,14 @@ W_ALIVE = 0.2
 W_RATE, RATE_CAP = 0.02, 0.05  # -min(0.02 |omega|^2, 0.05)
 W_EFFORT, EFFORT_CAP = 0.05, 0.05  # -min(0.05 mean(a_dev^2), 0.05)
 CRASH_PENALTY = 10.0
+# Maneuver, a training option (0: off): on the pad before the first takeoff and the first line,
+# -w max(1 - T_min / (TAKEOFF_THRUST m g / 4), 0), T_min the weakest rotor's thrust. The ground
+# holds the vehicle, so no other term changes with the rotors there: without this slope an
+# off-policy critic finds no reason to lift off (docs/training.md). Zero once every rotor
+# gives TAKEOFF_THRUST times its share of the weight: a level climb the ground cannot hold.
+W_TAKEOFF, TAKEOFF_THRUST = 0.0, 1.2
 DEFAULT_WEIGHTS = dict(zip(L.REWARD_WEIGHTS, (W_POS, W_VEL, W_HEAD, W_ALIVE, W_RATE, W_EFFORT,
-                                              CRASH_PENALTY), strict=True))
+                                              CRASH_PENALTY, W_TAKEOFF), strict=True))
 # Maneuver landing bonus: full from the reference's touchdown time on, zero this long before
 # it [s]. Over 2 s, the bonus gained by waiting (~1,300 per s) matches what a discount of 0.99
 # per 20 ms step takes from it, so a learner has no reason to land early.
@@ -73,6 +79,15 @@ def flight_terms(err, ev, cos_yaw_err, yaw_err, om2, effort, ec):
     r4 = -min(ec[L.RW_RATE] * om2, RATE_CAP)
     r5 = -min(ec[L.RW_EFFORT] * effort, EFFORT_CAP)
     return r0, r1, r2, r3, r4, r5
+
+
+@inline
+def takeoff_term(w, w_hover, ec):
+    """The takeoff term (weight `layout.RW_TAKEOFF` in `ec`) for rotor speeds w [rad/s] on the
+    pad: the weakest rotor's thrust as a share of a quarter of the nominal weight is
+    min(w)^2 / w_hover^2."""
+    share = min(min(w[0], w[1]), min(w[2], w[3])) ** 2 / w_hover ** 2
+    return -ec[L.RW_TAKEOFF] * max(1.0 - share / TAKEOFF_THRUST, 0.0)
 
 
 @inline

@@ -6,7 +6,7 @@ it) plus "is_success" and the episode metrics. All sub-envs are one batched simu
 VecEnv methods that take `indices` (`get_attr`, `set_attr`, `env_method`) act on the batch:
 they accept all sub-envs (indices None or every index) and refuse a subset with a ValueError;
 `get_attr` of a missing attribute raises AttributeError, as SB3's own VecEnvs do.
-`reward_terms` holds the last step's reward terms, (num_envs, 7) in `layout.REWARD_KEYS` order,
+`reward_terms` holds the last step's reward terms, (num_envs, 8) in `layout.REWARD_KEYS` order,
 the finished episode's for a sub-env that restarted (they add up to the reward), and
 `term_weights` the reward weights they were paid at: what a replay buffer keeps to recompute
 rewards when the weights change (`agents.training.relabel`).
@@ -92,7 +92,7 @@ class SB3VecEnv(VecEnv):
 
     @property
     def reward_terms(self) -> np.ndarray:
-        """The last step's reward terms (num_envs, 7), read from its infos when asked."""
+        """The last step's reward terms (num_envs, 8), read from its infos when asked."""
         if self._last is None:
             return np.zeros((self.num_envs, len(_TERMS)))
         infos, done = self._last

@@ -201,6 +201,25 @@ def test_resting_on_the_ground_with_rotors_off():
     assert np.all(np.isnan(tr.touchdown_speed))
 
 
+@pytest.mark.parametrize("integrator", d.INTEGRATORS)
+def test_the_ground_holds_a_resting_vehicle_against_torques_and_side_forces(integrator):
+    # rotor 1 at 0.8 full speed, 3 stopped (a torque), 2 and 4 at half hover: less thrust than
+    # the weight, so the vehicle stays; a side push of 0.2 N too. On flat ground its legs hold
+    # it (the weight's moment about a leg, m g x arm, exceeds one rotor's at full speed)
+    p = vehicles.get("ae352")
+    assert p.mass * p.gravity * p.arm_length > p.k_thrust * p.omega_max**2 * p.arm_length
+    s = d.make_state()
+    s[0, 6:10] = euler_zyx_to_quat(0.02, -0.01, 0.3)  # resting slightly tilted, yawed
+    cmd = const_cmds([0.8 * p.omega_max, 0.5 * p.hover_rotor_speed, 0.0, 0.5 * p.hover_rotor_speed],
+                     400)
+    assert p.k_thrust * np.sum(cmd[0, 0] ** 2) < p.mass * p.gravity
+    tr = d.simulate(p, s, cmd, 0.01, ground=True, integrator=integrator,
+                    ext_force_w=(0.2, 0.0, 0.0))
+    np.testing.assert_array_equal(tr.states[:, 0, :6], 0.0)
+    np.testing.assert_array_equal(tr.states[:, 0, 6:10], np.repeat(s[:, 6:10], 401, axis=0))
+    np.testing.assert_array_equal(tr.states[:, 0, 10:13], 0.0)
+
+
 def test_drop_onto_the_ground_stops_and_records_touchdown_speed():
     p = vehicles.get("ae352")
     h = 0.5

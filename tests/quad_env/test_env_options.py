@@ -290,3 +290,46 @@ def test_vector_env_with_options_equals_single_envs():
         ob, rb, tb, trb, _ = sync.step(a)
         assert np.array_equal(oa, ob) and np.array_equal(ra, rb)
         assert np.array_equal(ta, tb) and np.array_equal(tra, trb)
+
+
+def _pad_takeoff_terms(actions, **kwargs):
+    """reward_takeoff and height per step of a nominal Maneuver flown with `actions(k)`."""
+    env = gym.make("quad_env/Maneuver-v1", **kwargs)
+    env.reset(seed=0)
+    out = []
+    for k in range(600):
+        _, r, te, _, info = env.step(np.broadcast_to(np.float32(actions(k)), (4,)))
+        out.append((float(info["reward_takeoff"]), float(env.unwrapped.core.state[0, 2]),
+                    r, info, env.unwrapped.core.state[0, 13:17].copy()))
+        if te:
+            break
+    return out
+
+
+def test_takeoff_term_slopes_the_pad_until_the_vehicle_has_climbed_or_the_line_begins():
+    w = 2.0
+    stay = _pad_takeoff_terms(lambda k: -1.0 if k < 100 else 0.0, takeoff_weight=w)
+    # rotors stopped: the full penalty; at the hover command (thrust = weight, the ground
+    # holds it): the share of 1.2 weights missing, once the 50 ms motors have settled
+    assert stay[50][0] == -w and stay[50][1] == 0.0
+    assert stay[200][0] == pytest.approx(-w * (1 - 1 / 1.2), rel=1e-6) and stay[200][1] == 0.0
+    # from the first line on (t = 5 s) the term is off, though still on the pad
+    assert stay[248][0] < 0.0 and all(term == 0.0 for term, *_ in stay[250:])
+    # the weakest rotor counts: two at 1.19 x hover thrust, two at 0.64 (less than the weight
+    # in all, so it stays on the pad), no more than those two give
+    uneven = _pad_takeoff_terms(lambda k: [-0.2, 0.1, 0.1, -0.2], takeoff_weight=w)
+    term, z, _, _, rotors = uneven[200]
+    w_hover = gym.make("quad_env/Maneuver-v1").unwrapped.core.w_hover
+    assert z == 0.0 and term == pytest.approx(-w * (1 - (rotors.min() / w_hover) ** 2 / 1.2))
+    for _, _, r, info, _ in stay:  # the step reward is the sum of its terms, this one too
+        assert r == pytest.approx(sum(info["reward_" + k] for k in L.REWARD_KEYS))
+    # climbing: zero once the thrust reaches 1.2 weights, and zero from then on even when the
+    # vehicle comes back down onto the pad
+    climb = _pad_takeoff_terms(lambda k: 0.3 if k < 60 else -0.3, takeoff_weight=w)
+    lifted = next(k for k, (_, z, *_) in enumerate(climb) if z > 0.0)
+    assert all(term == 0.0 for term, *_ in climb[lifted:])
+    assert max(z for _, z, *_ in climb) > 0.2
+    # off by default, and in tasks that start in the air
+    assert all(term == 0.0 for term, *_ in _pad_takeoff_terms(lambda k: -1.0))
+    _, hover = rollout(HOVER, steps=30, takeoff_weight=w)
+    assert all(info["reward_takeoff"] == 0.0 for _, _, info, *_ in hover[1:])
