@@ -163,8 +163,9 @@ ENV_DOC = """
       cosine's vanishes at 180 deg (a PPO Circle policy flew the lap nose-backwards there).
       Equal at e_yaw = 0 and 180 deg. The -v0 ids stay registered with their reward
       (`heading_reward="cosine"`); the scripts (train, evaluate, sweep) take -v1 ids only and
-      name the -v1 id when given a -v0 one. Later, off by default (the same env bit for bit):
-      `takeoff_weight`, and `info["reward_takeoff"]` (0 unless it is set).
+      name the -v1 id when given a -v0 one. Changes within v1: a vehicle resting on the
+      ground keeps its place and attitude (it had crept under uneven rotor commands: the
+      Maneuver's pad only); `takeoff_weight`, off by default, and `info["reward_takeoff"]`.
     - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):
       - the Maneuver's landing bonus counts from the reference's touchdown and fades out for
         earlier touchdowns; its quality is exp(-max(v_td - v_ok, 0) / v_max) exp(-d_pad / 0.2)
