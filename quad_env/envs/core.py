@@ -276,6 +276,11 @@ class QuadCore:
         sc[L.S_SPAN_STEPS] = span / self.dt  # start rows: floor(uniform draw * this)
         sc[L.S_GUIDED] = self.guided_start_fraction
         sc[L.S_RANDOM_SHARE] = self.random_start_share
+        sc[L.S_AIRBORNE_ROW] = np.inf
+        if task.start_on_ground:
+            t = np.arange(int(np.ceil(task.reference.duration / self.dt)) + 1) * self.dt
+            aloft = np.flatnonzero(task.reference.sample(t).pos[:, 2] > task.airborne_height)
+            sc[L.S_AIRBORNE_ROW] = aloft[0] if aloft.size else np.inf
         return sc
 
     def _allocate(self) -> None:

@@ -450,7 +450,7 @@ def _start_state(x, r, start_consts, s):
         s[3 + q] = air * (r[L.REF_VEL + q]
                           + _signed(x[L.DRAW_VEL + q]) * start_consts[L.S_VEL_SPREAD])
         s[10 + q] = air * _signed(x[L.DRAW_RATE + q]) * start_consts[L.S_RATE_SPREAD]
-    s[2] = max(s[2], 0.0)
+    s[2] = abs(s[2])  # an airborne start drawn below the ground: as far above it
     tilt = air * start_consts[L.S_ATT_SPREAD]
     s[6], s[7], s[8], s[9] = euler_zyx_to_quat_scalar(
         _signed(x[L.DRAW_ATT]) * tilt, _signed(x[L.DRAW_ATT + 1]) * tilt,
@@ -506,7 +506,9 @@ def _reset_one(i, x, ref0, start_consts, packed, packed_all, state, episode, del
     for q in range(len(C.A_FRESH)):
         b[L.EP_ACC + q] = C.A_FRESH[q]
     b[L.EP_K] = k
-    b[L.EP_AIRBORNE] = 1.0 if s[2] > start_consts[L.S_AIRBORNE_H] else 0.0
+    # climbed: started high enough, or after the reference's takeoff (a touchdown then lands)
+    b[L.EP_AIRBORNE] = 1.0 if (s[2] > start_consts[L.S_AIRBORNE_H]
+                               or k >= start_consts[L.S_AIRBORNE_ROW]) else 0.0
     # into the vehicle's lane: its parameters and motor decay (one exp per episode, not per step)
     p = packed_all[i] if start_consts[L.S_RANDOMIZE] > 0 else packed[0]
     dyn.lanes_put_vehicle(lanes[i // DL.LANES], i % DL.LANES, p,

@@ -105,7 +105,9 @@ ENV_DOC = """
     of the reference on the control grid (Maneuver: its 37 s; Circle: the lead-in and one lap):
     the training curriculum; a share f in [0, 1] instead starts that share of the episodes so
     and the others at t = 0 (True is 1, False 0). (The reference is tabulated per control
-    step; times are k dt.)
+    step; times are k dt.) A Maneuver episode started after the reference's takeoff (2.1 s)
+    counts as having climbed, so its touchdown lands; an airborne start drawn below the ground
+    starts as far above it.
     Training starts: `start_ranges` replaces the half-widths above at s = 1 (keys `pos_m`,
     `vel_mps`, `tilt_deg` (roll and pitch each), `rate_radps`, `yaw_deg`); with
     `guided_start_fraction` f, a fraction f of the episodes starts on the reference itself
@@ -117,7 +119,7 @@ ENV_DOC = """
     (Hover/Circle |x|, |y| <= 6 m; Maneuver -3 .. 8 m; z <= 5 m) or, with `max_pos_err` d,
     a position error beyond d [m], with `max_yaw_err_deg` h a heading error beyond h [deg]
     (training options: each ends the episode as a crash), non-finite state; Maneuver: landed
-    (touchdown after climbing above 0.2 m). Truncated: the registered time limit at
+    (touchdown after climbing above 0.2 m, or from a start after the reference's takeoff). Truncated: the registered time limit at
     50 Hz: Hover 6000 steps (120 s), Circle 3250 (65 s), Maneuver 3000 (60 s); pass
     `max_episode_steps` to `gymnasium.make` to change it (also when changing `control_hz`).
     Every step's info carries the running episode summary, `info["is_success"]` (success if
@@ -165,7 +167,9 @@ ENV_DOC = """
       (`heading_reward="cosine"`); the scripts (train, evaluate, sweep) take -v1 ids only and
       name the -v1 id when given a -v0 one. Changes within v1: a vehicle resting on the
       ground keeps its place and attitude (it had crept under uneven rotor commands: the
-      Maneuver's pad only); `takeoff_weight`, off by default, and `info["reward_takeoff"]`.
+      Maneuver's pad only); `takeoff_weight`, off by default, and `info["reward_takeoff"]`;
+      random start times: a Maneuver start after the takeoff has climbed (its touchdown lands;
+      it had sat on the pad through the flare), and no airborne start is put on the ground.
     - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):
       - the Maneuver's landing bonus counts from the reference's touchdown and fades out for
         earlier touchdowns; its quality is exp(-max(v_td - v_ok, 0) / v_max) exp(-d_pad / 0.2)

@@ -333,3 +333,39 @@ def test_takeoff_term_slopes_the_pad_until_the_vehicle_has_climbed_or_the_line_b
     assert all(term == 0.0 for term, *_ in _pad_takeoff_terms(lambda k: -1.0))
     _, hover = rollout(HOVER, steps=30, takeoff_weight=w)
     assert all(info["reward_takeoff"] == 0.0 for _, _, info, *_ in hover[1:])
+
+
+def test_maneuver_starts_after_the_takeoff_have_climbed_and_none_aloft_starts_on_the_ground():
+    n = 512
+    env, _ = rollout("quad_env/Maneuver-v1", n=n, profile="perturbed", random_start_time=True,
+                     start_spread=2.0)
+    core = env.unwrapped.core
+    ref = core.task.reference
+    row = core.start_consts[L.S_AIRBORNE_ROW]
+    # the first control step at which the reference is above the airborne height (0.2 m)
+    assert ref.sample((row - 1) * core.dt).pos[0, 2] <= 0.2 < ref.sample(row * core.dt).pos[0, 2]
+    k = core.episode[:, L.EP_K]
+    late, early = k >= row, k < row
+    assert late.sum() > 0.8 * n and early.sum() > 0
+    assert np.all(core.episode[late, L.EP_AIRBORNE] == 1.0)
+    # aloft starts (the reference above the ground) begin above it, even where the spread
+    # reaches below: the flare's reference is under 1 cm
+    aloft = ref.sample(k * core.dt).pos[:, 2] > 1e-9
+    assert np.sum(aloft & (ref.sample(k * core.dt).pos[:, 2] < 0.05)) > 20
+    assert np.all(core.state[aloft, 2] > 0.0)
+    # on the pad at the start: not climbed, the rotors stopped
+    ground = ~aloft
+    assert np.all(core.episode[ground & early, L.EP_AIRBORNE] == 0.0)
+    assert np.all(core.state[ground, 13:17] == 0.0)
+    # late starts low over the pad, sinking: each one's episode ends, most at their touchdown
+    # (a landing, or a crash when too fast or tilted; a few tip over first), where they had
+    # sat on the pad through the flare
+    low = late & (ref.sample(k * core.dt).pos[:, 2] < 0.05)
+    first_end = np.zeros(n, bool)
+    at_touchdown = np.zeros(n, bool)
+    for _ in range(150):
+        _, _, te, _, info = env.step(np.full((n, 4), -0.1, np.float32))
+        at_touchdown |= te & info["touchdown"] & ~first_end
+        first_end |= te
+    assert low.sum() > 20 and np.all(first_end[low]) and at_touchdown[low].mean() > 0.8
+    assert gym.make("quad_env/Hover-v1").unwrapped.core.start_consts[L.S_AIRBORNE_ROW] == np.inf
