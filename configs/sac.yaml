@@ -1,31 +1,4 @@
 # SAC hyperparameters per env id (rl-zoo style). Keys: agents/training/config.py.
-_base: &base
-  policy: MlpPolicy
-  n_envs: 8
-  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  learning_rate: !!float 3e-4
-  buffer_size: 1000000
-  learning_starts: 10000
-  batch_size: 256
-  tau: 0.005
-  gamma: 0.99
-  train_freq: 1           # every vector step (8 env steps) ...
-  gradient_steps: 2       # ... two gradient steps: one update per 4 transitions
-  ent_coef: auto
-  policy_kwargs:
-    net_arch: [128, 128]
-    activation_fn: relu
-    log_std_init: -3.0
-  env_kwargs: {profile: perturbed}
-  eval: {n_episodes: 16, profiles: [nominal, perturbed]}
-
-# after a warm start (every block below): learning from the first step, the replay buffer
-# filled with the demonstrations; about std 0.05 per rotor (the default -4 doubles it); the
-# temperature starts low (at 1 its entropy bonus swamps the reward)
-_warm: &warm
-  learning_starts: 0
-  target_entropy: -6.0
-  ent_coef: auto_0.01
 
 quad_env/Hover-v1:
   # from scratch: no warm start, no demonstrations, nothing of the baseline. On sbx (JAX):
@@ -99,22 +72,34 @@ quad_env/Circle-v1:
   checkpoint_freq: 50000
 
 quad_env/Maneuver-v1:
-  <<: [*warm, *base]
-  # SAC did not improve on its warm start in any variant tried, here or on the Circle (above):
-  # a fresh critic took the RMSE from 0.09 m to 3.9 m; critics fitted to the returns plus the
-  # demonstrations in the replay buffer crashed every episode at 1.2 s; with 16 frames and lr
-  # 3e-5 no evaluation after 25,000 SAC steps landed any (100,000 steps: 30 min). best/ keeps
-  # the warm start (evaluated before the first update); 10,000 steps show what SAC does to it
-  n_timesteps: !!float 1e4
-  max_episode_steps: 2000  # 40 s: an episode from t = 0 reaches the 37 s touchdown
-  # memory, as the PPO Maneuver (configs/ppo.yaml): the last 16 observations. Without it the
-  # warm start touched down at 2.8 cm/s, nominal
-  frame_stack: 16
-  learning_rate: !!float 3e-5  # gentle, as the PPO Maneuver's fine-tuning
-  buffer_size: 400000      # 16 frames: 4 KB per observation, stored twice per transition
-  # as the PPO Maneuver: first imitate the feedback baseline (agents/training/pretrain.py), from t = 0;
-  # 600,000 samples x 20 epochs took 20 min, most of it the regression
-  pretrain: {agent: feedback, timesteps: !!float 3e5, epochs: 10, action_noise: 0.03}
-  env_kwargs: {profile: perturbed, random_start_time: false}
-  eval: {freq: 5000, n_episodes: 50, profiles: [nominal, perturbed]}
-  checkpoint_freq: 5000
+  # from scratch: no warm start, no demonstrations, nothing of the baseline. The Circle's
+  # parts (above) with the pad's takeoff slope: on the pad no other term changes with the
+  # rotors, and without it the policy never left it. Heading weight 1 (at 0.4 it crashed in
+  # the yaw turn). Half the 20 s episodes start at t = 0 on the pad, the rest at random times
+  # of the 37 s reference (half of those on it), ended 1 m off; the filtered estimate in the
+  # observation. The warm start this block had: configs/experiments/
+  policy: MlpPolicy
+  backend: sbx
+  n_envs: 16
+  normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
+  n_timesteps: !!float 7e5
+  learning_rate: !!float 3e-4
+  buffer_size: 1000000
+  learning_starts: 10000
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 8
+  policy_delay: 2
+  ent_coef: auto_0.05
+  target_entropy: -6.0
+  policy_kwargs: {net_arch: [64, 64], activation_fn: tanh, layer_norm: true}
+  smoothness: {weight: 100.0, sigma: 0.05}
+  actor_average: 10000
+  max_episode_steps: 1000  # evaluated over the full 60 s from t = 0
+  env_kwargs: {profile: perturbed, random_start_time: 0.5, max_pos_err: 1.0,
+               guided_start_fraction: 0.5, takeoff_weight: 3.0, heading_weight: 1.0,
+               filtered_obs: true}
+  eval: {freq: 100000, n_episodes: 20, profiles: [nominal, perturbed]}
+  checkpoint_freq: 100000

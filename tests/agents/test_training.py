@@ -9,6 +9,7 @@ import sys
 import time
 from pathlib import Path
 
+import gymnasium as gym
 import numpy as np
 import pytest
 from in_process import in_process
@@ -300,3 +301,17 @@ def test_td3_with_an_asymmetric_critic_a_curriculum_and_observation_options(tmp_
     r = train("--algo", "td3", "--env", "quad_env/Hover-v1", "--conf", str(conf),
               "--run-dir", str(tmp_path / "bad"))
     assert r.returncode == 2 and "altitude_weight" in r.stderr
+
+
+@pytest.mark.parametrize("path", sorted((ROOT / "configs").glob("*.yaml"))
+                         + sorted((ROOT / "configs" / "experiments").glob("*.yaml")),
+                         ids=lambda p: p.name)
+def test_every_recipe_file_validates_for_its_algorithm(path):
+    algo = path.stem.split("_")[0]
+    assert algo in cfg.ALGOS
+    env_ids = [k for k in cfg.load_file(path) if not k.startswith("_")]
+    assert env_ids
+    for env_id in env_ids:
+        block = cfg.load(algo, env_id, path)
+        assert block["n_timesteps"] > 0
+        gym.make(env_id, **block.get("env_kwargs", {})).close()  # the env takes its options
