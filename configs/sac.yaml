@@ -82,7 +82,7 @@ quad_env/Maneuver-v1:
   backend: sbx
   n_envs: 16
   normalize: {norm_obs: true, norm_reward: false, clip_obs: 10.0}
-  n_timesteps: !!float 7e5
+  n_timesteps: !!float 1e6
   learning_rate: !!float 3e-4
   buffer_size: 1000000
   learning_starts: 10000
