@@ -210,12 +210,9 @@ def _lane_finish(buf, j, s, w, s0, ground):
         t = L_TOUCH * LANES + j
         if airborne and s[5] < 0.0 and math.isnan(buf[t]):
             buf[t] = -s[5]
-        if airborne:
-            s = (s[0], s[1], 0.0, 0.0, 0.0, max(s[5], 0.0), s[6], s[7], s[8], s[9],
-                 0.0, 0.0, 0.0)
-        else:
-            s = (s0[0], s0[1], 0.0, 0.0, 0.0, max(s[5], 0.0), s0[6], s0[7], s0[8], s0[9],
-                 0.0, 0.0, 0.0)
+        h = s if airborne else s0  # horizontal place and attitude from here
+        s = (h[0], h[1], 0.0, 0.0, 0.0, max(s[5], 0.0), h[6], h[7], h[8], h[9],
+             0.0, 0.0, 0.0)
     _lane_store(buf, j, s, w)
 
 

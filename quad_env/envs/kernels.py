@@ -254,7 +254,7 @@ def _evaluate_one(i, j, lane, state, episode, noise, noise_idx, ref, ends, task_
     r7 = 0.0
     if (env_consts[L.RW_TAKEOFF] > 0 and task_consts[C.C_ON_GROUND] > 0 and s[2] <= 0.0
             and episode[i, L.EP_AIRBORNE] < 0.5 and phase < task_consts[C.C_PH_LINE1]):
-        r7 = takeoff_term(w, env_consts[L.E_W_HOVER], env_consts)
+        r7 = takeoff_term(w, env_consts)
     rew = r0 + r1 + r2 + r3 + r4 + r5 + r6 + r7
     C.check_step(task_consts, acc, t, dt, s[0:3], s[3:6], yaw_err, heading, e_pos, phase)
     _metrics(i, episode, err, yaw_err, w, rew, landed, env_consts)

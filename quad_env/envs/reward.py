@@ -82,11 +82,11 @@ def flight_terms(err, ev, cos_yaw_err, yaw_err, om2, effort, ec):
 
 
 @inline
-def takeoff_term(w, w_hover, ec):
-    """The takeoff term (weight `layout.RW_TAKEOFF` in `ec`) for rotor speeds w [rad/s] on the
-    pad: the weakest rotor's thrust as a share of a quarter of the nominal weight is
-    min(w)^2 / w_hover^2."""
-    share = min(min(w[0], w[1]), min(w[2], w[3])) ** 2 / w_hover ** 2
+def takeoff_term(w, ec):
+    """The takeoff term (weight `layout.RW_TAKEOFF` in the env constants `ec`) for rotor speeds
+    w [rad/s] on the pad: the weakest rotor's thrust as a share of a quarter of the nominal
+    weight is min(w)^2 / w_hover^2."""
+    share = min(min(w[0], w[1]), min(w[2], w[3])) ** 2 / ec[L.E_W_HOVER] ** 2
     return -ec[L.RW_TAKEOFF] * max(1.0 - share / TAKEOFF_THRUST, 0.0)
 
 
