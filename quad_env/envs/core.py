@@ -94,6 +94,7 @@ class QuadCore:
                  effort_weight: float = DEFAULT_WEIGHTS["effort_weight"],
                  crash_penalty: float = DEFAULT_WEIGHTS["crash_penalty"],
                  takeoff_weight: float = DEFAULT_WEIGHTS["takeoff_weight"],
+                 flare_weight: float = DEFAULT_WEIGHTS["flare_weight"],
                  heading_reward: str = HEADING_REWARDS[0],
                  num_threads: int | None = None):
         if isinstance(task, str):
@@ -140,7 +141,8 @@ class QuadCore:
             "max_yaw_err_deg", max_yaw_err_deg, low=0.0, high=180.0, low_open=True))
         weights = dict(zip(L.REWARD_WEIGHTS, (position_weight, velocity_weight, heading_weight,
                                               alive_weight, rate_weight, effort_weight,
-                                              crash_penalty, takeoff_weight), strict=True))
+                                              crash_penalty, takeoff_weight, flare_weight),
+                           strict=True))
         self.reward_weights = _checked_weights(weights)
         if heading_reward not in HEADING_REWARDS:
             raise ValueError(f"heading_reward must be one of {list(HEADING_REWARDS)}, got "

@@ -31,8 +31,12 @@ CRASH_PENALTY = 10.0
 # off-policy critic finds no reason to lift off (docs/training.md). Zero once every rotor
 # gives TAKEOFF_THRUST times its share of the weight: a level climb the ground cannot hold.
 W_TAKEOFF, TAKEOFF_THRUST = 0.0, 1.2
+# Maneuver, a training option (0: off): below FLARE_ZONE after the climb, -w min((e_vz / v_td)^2,
+# 1), v_td the touchdown bound. The landing's quality is decided by the vertical speed at one
+# instant; this pays for holding it low at every step near the ground.
+W_FLARE, FLARE_ZONE = 0.0, 0.05
 DEFAULT_WEIGHTS = dict(zip(L.REWARD_WEIGHTS, (W_POS, W_VEL, W_HEAD, W_ALIVE, W_RATE, W_EFFORT,
-                                              CRASH_PENALTY, W_TAKEOFF), strict=True))
+                                              CRASH_PENALTY, W_TAKEOFF, W_FLARE), strict=True))
 # Maneuver landing bonus: full from the reference's touchdown time on, zero this long before
 # it [s]. Over 2 s, the bonus gained by waiting (~1,300 per s) matches what a discount of 0.99
 # per 20 ms step takes from it, so a learner has no reason to land early.
@@ -88,6 +92,13 @@ def takeoff_term(w, ec):
     weight is min(w)^2 / w_hover^2."""
     share = min(min(w[0], w[1]), min(w[2], w[3])) ** 2 / ec[L.E_W_HOVER] ** 2
     return -ec[L.RW_TAKEOFF] * max(1.0 - share / TAKEOFF_THRUST, 0.0)
+
+
+@inline
+def flare_term(e_vz, v_td, ec):
+    """The flare term (weight `layout.RW_FLARE` in the env constants `ec`) for the vertical
+    velocity error e_vz [m/s] against the touchdown bound v_td [m/s]."""
+    return -ec[L.RW_FLARE] * min((e_vz / v_td) ** 2, 1.0)
 
 
 @inline

@@ -369,3 +369,54 @@ def test_maneuver_starts_after_the_takeoff_have_climbed_and_none_aloft_starts_on
         first_end |= te
     assert low.sum() > 20 and np.all(first_end[low]) and at_touchdown[low].mean() > 0.8
     assert gym.make("quad_env/Hover-v1").unwrapped.core.start_consts[L.S_AIRBORNE_ROW] == np.inf
+
+
+
+def _flown_maneuver(cut=None, **kwargs):
+    """(reward_flare, height, vertical velocity error, reward, info) per step of the nominal
+    Maneuver flown by the feedback baseline, the rotors stopped once it descends below `cut`."""
+    env = gym.make("quad_env/Maneuver-v1", **kwargs)
+    agent, core = FeedbackAgent.for_env(env), env.unwrapped.core
+    obs, _ = env.reset(seed=0)
+    state, start, rows = None, True, []
+    while True:
+        action, state = agent.predict(obs, state=state, episode_start=np.array([start]))
+        z = core.state[0, 2]
+        if cut is not None and rows and core.t[0] > 20.0 and z < cut:
+            action = np.full(4, -1.0, np.float32)
+        start = False
+        obs, r, te, tr, info = env.step(action)
+        s = core.state[0]
+        vz_ref = core.task.reference.sample(float(info["t"])).vel[0, 2]
+        rows.append((float(info["reward_flare"]), s[2], s[5] - vz_ref, r, info))
+        if te or tr:
+            return rows
+
+
+def test_flare_term_pays_the_vertical_speed_error_near_the_ground_after_the_climb():
+    w = 1.5
+    rows = _flown_maneuver(flare_weight=w)
+    assert rows[-1][4]["landed"]  # the feedback baseline lands the nominal Maneuver
+    terms = np.array([row[0] for row in rows])
+    z = np.array([row[1] for row in rows])
+    climbed = np.maximum.accumulate(z) > 0.2
+    near = climbed & (z < 0.05)
+    # zero on the pad before the climb and everywhere above 5 cm
+    assert np.all(terms[~near] == 0.0) and np.any(~climbed & (z < 0.05))
+    # below 5 cm after the climb: the squared vertical speed error over the touchdown bound
+    # (1 cm/s), capped at the weight (the touchdown step: at rest, its last term is tiny)
+    e = np.array([row[2] for row in rows])
+    expect = -w * np.minimum((e / 0.01) ** 2, 1.0)
+    assert near.sum() > 300
+    np.testing.assert_allclose(terms[near][:-1], expect[near][:-1], rtol=1e-9, atol=1e-12)
+    assert np.all(terms[near] <= 0.0) and terms[near].min() < 0.0
+    for *_, r, info in rows:  # the step reward is the sum of its terms, this one too
+        assert r == pytest.approx(sum(info["reward_" + k] for k in L.REWARD_KEYS))
+    # falling from 10 cm with the rotors stopped: the full weight below 5 cm
+    fall = _flown_maneuver(cut=0.1, flare_weight=w)
+    low = [row[0] for row in fall if row[4]["t"] > 20.0 and 0.0 < row[1] < 0.05]
+    assert low and low == [-w] * len(low) and fall[-1][4]["crashed"]
+    # off by default and in Hover
+    assert all(row[0] == 0.0 for row in _flown_maneuver(cut=0.1))
+    _, hover = rollout(HOVER, steps=30, flare_weight=w)
+    assert all(info["reward_flare"] == 0.0 for _, _, info, *_ in hover[1:])
