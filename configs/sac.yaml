@@ -77,7 +77,8 @@ quad_env/Maneuver-v1:
   # rotors, and without it the policy never left it. Heading weight 1 (at 0.4 it crashed in
   # the yaw turn). Half the 20 s episodes start at t = 0 on the pad, the rest at random times
   # of the 37 s reference (half of those on it), ended 1 m off; the filtered estimate in the
-  # observation. The warm start this block had: configs/experiments/
+  # observation; the flare term (the vertical speed error while the reference is under 5 cm:
+  # the touchdown speed is what fails perturbed). The warm start this block had: configs/experiments/
   policy: MlpPolicy
   backend: sbx
   n_envs: 16
@@ -100,6 +101,6 @@ quad_env/Maneuver-v1:
   max_episode_steps: 1000  # evaluated over the full 60 s from t = 0
   env_kwargs: {profile: perturbed, random_start_time: 0.5, max_pos_err: 1.0,
                guided_start_fraction: 0.5, takeoff_weight: 3.0, heading_weight: 1.0,
-               filtered_obs: true}
+               flare_weight: 1.0, filtered_obs: true}
   eval: {freq: 100000, n_episodes: 20, profiles: [nominal, perturbed]}
   checkpoint_freq: 100000

@@ -257,7 +257,7 @@ def _evaluate_one(i, j, lane, state, episode, noise, noise_idx, ref, ends, task_
         r7 = takeoff_term(w, env_consts)
     r8 = 0.0
     if (env_consts[L.RW_FLARE] > 0 and task_consts[C.C_ON_GROUND] > 0 and finite
-            and s[2] < FLARE_ZONE and episode[i, L.EP_AIRBORNE] > 0.5):
+            and s[2] - e_pos[2] < FLARE_ZONE and episode[i, L.EP_AIRBORNE] > 0.5):
         r8 = flare_term(e_vel[2], task_consts[C.C_TD_SPEED_MAX], env_consts)
     rew = r0 + r1 + r2 + r3 + r4 + r5 + r6 + r7 + r8
     C.check_step(task_consts, acc, t, dt, s[0:3], s[3:6], yaw_err, heading, e_pos, phase)

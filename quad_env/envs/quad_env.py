@@ -84,9 +84,9 @@ ENV_DOC = """
     the pad before the first climb above 0.2 m, until the first line begins: the ground holds
     the vehicle, so no other term changes with the rotor speeds there (a slope for learners
     that need one to lift off), flare = -w min((e_vz / 0.01 m/s)^2, 1) (Maneuver,
-    `flare_weight` w, default 0: off; e_vz the vertical velocity error) below 5 cm after the
-    climb: the landing's quality is the vertical speed at one instant, this pays for holding it
-    low at every step near the ground;
+    `flare_weight` w, default 0: off; e_vz the vertical velocity error) after the climb while
+    the reference is below 5 cm: the landing's quality is the vertical speed at one instant,
+    this pays for holding it low at every step of the flare;
     Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 37 s) to 60 s), q =
     exp(-max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2), ramp = clip(1 - (37 s - t) / 2 s, 0, 1):
     landing softly is worth as much as flying on, and landing ahead of the reference's

@@ -31,9 +31,10 @@ CRASH_PENALTY = 10.0
 # off-policy critic finds no reason to lift off (docs/training.md). Zero once every rotor
 # gives TAKEOFF_THRUST times its share of the weight: a level climb the ground cannot hold.
 W_TAKEOFF, TAKEOFF_THRUST = 0.0, 1.2
-# Maneuver, a training option (0: off): below FLARE_ZONE after the climb, -w min((e_vz / v_td)^2,
-# 1), v_td the touchdown bound. The landing's quality is decided by the vertical speed at one
-# instant; this pays for holding it low at every step near the ground.
+# Maneuver, a training option (0: off): after the climb, while the reference is below FLARE_ZONE,
+# -w min((e_vz / v_td)^2, 1), v_td the touchdown bound. The landing's quality is decided by the
+# vertical speed at one instant; this pays for holding it low at every step of the flare. Gated
+# by the reference's height, not the vehicle's: a policy could hover above a zone of its own.
 W_FLARE, FLARE_ZONE = 0.0, 0.05
 DEFAULT_WEIGHTS = dict(zip(L.REWARD_WEIGHTS, (W_POS, W_VEL, W_HEAD, W_ALIVE, W_RATE, W_EFFORT,
                                               CRASH_PENALTY, W_TAKEOFF, W_FLARE), strict=True))

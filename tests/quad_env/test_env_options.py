@@ -388,7 +388,8 @@ def _flown_maneuver(cut=None, **kwargs):
         obs, r, te, tr, info = env.step(action)
         s = core.state[0]
         vz_ref = core.task.reference.sample(float(info["t"])).vel[0, 2]
-        rows.append((float(info["reward_flare"]), s[2], s[5] - vz_ref, r, info))
+        z_ref = core.task.reference.sample(float(info["t"])).pos[0, 2]
+        rows.append((float(info["reward_flare"]), s[2], s[5] - vz_ref, r, info, z_ref))
         if te or tr:
             return rows
 
@@ -399,23 +400,27 @@ def test_flare_term_pays_the_vertical_speed_error_near_the_ground_after_the_clim
     assert rows[-1][4]["landed"]  # the feedback baseline lands the nominal Maneuver
     terms = np.array([row[0] for row in rows])
     z = np.array([row[1] for row in rows])
+    z_ref = np.array([row[5] for row in rows])
     climbed = np.maximum.accumulate(z) > 0.2
-    near = climbed & (z < 0.05)
-    # zero on the pad before the climb and everywhere above 5 cm
-    assert np.all(terms[~near] == 0.0) and np.any(~climbed & (z < 0.05))
-    # below 5 cm after the climb: the squared vertical speed error over the touchdown bound
-    # (1 cm/s), capped at the weight (the touchdown step: at rest, its last term is tiny)
+    near = climbed & (z_ref < 0.05)
+    # zero on the pad before the climb and wherever the reference is above 5 cm
+    assert np.all(terms[~near] == 0.0) and np.any(~climbed & (z_ref < 0.05))
+    # after the climb with the reference below 5 cm: the squared vertical speed error over the
+    # touchdown bound (1 cm/s), capped at the weight (the touchdown step: at rest, tiny)
     e = np.array([row[2] for row in rows])
     expect = -w * np.minimum((e / 0.01) ** 2, 1.0)
     assert near.sum() > 300
     np.testing.assert_allclose(terms[near][:-1], expect[near][:-1], rtol=1e-9, atol=1e-12)
     assert np.all(terms[near] <= 0.0) and terms[near].min() < 0.0
-    for *_, r, info in rows:  # the step reward is the sum of its terms, this one too
+    for *_, r, info, _ in rows:  # the step reward is the sum of its terms, this one too
         assert r == pytest.approx(sum(info["reward_" + k] for k in L.REWARD_KEYS))
-    # falling from 10 cm with the rotors stopped: the full weight below 5 cm
+    # falling from 10 cm with the rotors stopped (the reference still above 5 cm: nothing), or
+    # hovering over the flare: the full weight when falling, a small term when hovering
     fall = _flown_maneuver(cut=0.1, flare_weight=w)
-    low = [row[0] for row in fall if row[4]["t"] > 20.0 and 0.0 < row[1] < 0.05]
-    assert low and low == [-w] * len(low) and fall[-1][4]["crashed"]
+    assert fall[-1][4]["crashed"] and all(row[0] == 0.0 for row in fall)
+    late = _flown_maneuver(cut=0.06, flare_weight=w)
+    low = [row[0] for row in late if row[5] < 0.05 and row[1] > 0.0]
+    assert late[-1][4]["crashed"] and low[-1] == -w
     # off by default and in Hover
     assert all(row[0] == 0.0 for row in _flown_maneuver(cut=0.1))
     _, hover = rollout(HOVER, steps=30, flare_weight=w)
