@@ -86,7 +86,7 @@ ENV_DOC = """
     that need one to lift off), flare = -w min((e_vz / 0.01 m/s)^2, 1) (Maneuver,
     `flare_weight` w, default 0: off; e_vz the vertical velocity error) after the climb while
     the reference is below 5 cm: the landing's quality is the vertical speed at one instant,
-    this pays for holding it low at every step of the flare;
+    this pays for holding it low at every step of the flare (a large w makes crashing pay);
     Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 37 s) to 60 s), q =
     exp(-max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2), ramp = clip(1 - (37 s - t) / 2 s, 0, 1):
     landing softly is worth as much as flying on, and landing ahead of the reference's

@@ -35,6 +35,8 @@ W_TAKEOFF, TAKEOFF_THRUST = 0.0, 1.2
 # -w min((e_vz / v_td)^2, 1), v_td the touchdown bound. The landing's quality is decided by the
 # vertical speed at one instant; this pays for holding it low at every step of the flare. Gated
 # by the reference's height, not the vehicle's: a policy could hover above a zone of its own.
+# Like the takeoff slope it is outside the bound above: at w = 3 over the 10 s flare it outweighed
+# the crash penalty, and SAC learned to dive onto the pad (docs/training.md).
 W_FLARE, FLARE_ZONE = 0.0, 0.05
 DEFAULT_WEIGHTS = dict(zip(L.REWARD_WEIGHTS, (W_POS, W_VEL, W_HEAD, W_ALIVE, W_RATE, W_EFFORT,
                                               CRASH_PENALTY, W_TAKEOFF, W_FLARE), strict=True))

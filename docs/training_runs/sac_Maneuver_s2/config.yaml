@@ -41,6 +41,7 @@ config:
     guided_start_fraction: 0.5
     takeoff_weight: 3.0
     heading_weight: 1.0
+    flare_weight: 1.0
     filtered_obs: true
   eval:
     freq: 100000
@@ -75,6 +76,7 @@ env:
     effort_weight: 0.05
     crash_penalty: 10.0
     takeoff_weight: 0.0
+    flare_weight: 0.0
     heading_reward: linear
   max_episode_steps: 3000
   observation_dim: 71
@@ -121,11 +123,11 @@ env:
     - 4.77536153793335
     - -5.712155342102051
     - -6.131951332092285
-    - 5.045498847961426
-    - 5.002673149108887
-    - -5.058424949645996
-    - 3.861130475997925
-    - 4.2411627769470215
+    - 4.045498847961426
+    - 4.002673625946045
+    - -6.058424949645996
+    - 2.861130475997925
+    - 4.231163024902344
     - 1.137063980102539
     - -0.03368973731994629
     - 0.3549226224422455
