@@ -78,7 +78,8 @@ quad_env/Maneuver-v1:
   # the yaw turn). Half the 20 s episodes start at t = 0 on the pad, the rest at random times
   # of the 37 s reference (half of those on it), ended 1 m off; the filtered estimate in the
   # observation; the flare term (the vertical speed error while the reference is under 5 cm:
-  # the touchdown speed is what fails perturbed). The warm start this block had: configs/experiments/
+  # the touchdown speed is what fails perturbed). The warm start this block had:
+  # configs/experiments/sac_maneuver_warm_start.yaml
   policy: MlpPolicy
   backend: sbx
   n_envs: 16

@@ -371,10 +371,10 @@ def test_maneuver_starts_after_the_takeoff_have_climbed_and_none_aloft_starts_on
     assert gym.make("quad_env/Hover-v1").unwrapped.core.start_consts[L.S_AIRBORNE_ROW] == np.inf
 
 
-
 def _flown_maneuver(cut=None, **kwargs):
-    """(reward_flare, height, vertical velocity error, reward, info) per step of the nominal
-    Maneuver flown by the feedback baseline, the rotors stopped once it descends below `cut`."""
+    """(reward_flare, height, vertical velocity error, reward, info, reference height) per step
+    of the nominal Maneuver flown by the feedback baseline, the rotors stopped once it descends
+    below `cut` (after 20 s)."""
     env = gym.make("quad_env/Maneuver-v1", **kwargs)
     agent, core = FeedbackAgent.for_env(env), env.unwrapped.core
     obs, _ = env.reset(seed=0)
@@ -387,9 +387,9 @@ def _flown_maneuver(cut=None, **kwargs):
         start = False
         obs, r, te, tr, info = env.step(action)
         s = core.state[0]
-        vz_ref = core.task.reference.sample(float(info["t"])).vel[0, 2]
-        z_ref = core.task.reference.sample(float(info["t"])).pos[0, 2]
-        rows.append((float(info["reward_flare"]), s[2], s[5] - vz_ref, r, info, z_ref))
+        ref = core.task.reference.sample(float(info["t"]))
+        rows.append((float(info["reward_flare"]), s[2], s[5] - ref.vel[0, 2], r, info,
+                     ref.pos[0, 2]))
         if te or tr:
             return rows
 
@@ -414,8 +414,8 @@ def test_flare_term_pays_the_vertical_speed_error_near_the_ground_after_the_clim
     assert np.all(terms[near] <= 0.0) and terms[near].min() < 0.0
     for *_, r, info, _ in rows:  # the step reward is the sum of its terms, this one too
         assert r == pytest.approx(sum(info["reward_" + k] for k in L.REWARD_KEYS))
-    # falling from 10 cm with the rotors stopped (the reference still above 5 cm: nothing), or
-    # hovering over the flare: the full weight when falling, a small term when hovering
+    # the rotors stopped at 10 cm (the reference still above 5 cm: no term on the fall), or at
+    # 6 cm (the reference below 5 cm: the fall pays the full weight)
     fall = _flown_maneuver(cut=0.1, flare_weight=w)
     assert fall[-1][4]["crashed"] and all(row[0] == 0.0 for row in fall)
     late = _flown_maneuver(cut=0.06, flare_weight=w)
