@@ -56,7 +56,11 @@ CURRICULUM_KEYS = {
 SMOOTHNESS_KEYS = {
     "weight": ((int, float), "weight of the mean squared action gap in the actor loss"),
     "sigma": ((int, float), "std of the observation noise, in normalized observation units"),
+    "inputs": ((str,), "which entries the noise moves: all (default) or sensors (the env's "
+                       "sensor_entries: where the sensors' noise enters)"),
 }
+SMOOTHNESS_REQUIRED = ("weight", "sigma")
+SMOOTHNESS_INPUTS = ("all", "sensors")
 EVAL_KEYS = {
     "freq": ((int, float), "environment steps between evaluations"),
     "n_episodes": ((int,), "episodes per profile (run side by side)"),
@@ -297,12 +301,16 @@ def _check_smoothing(block: dict, algo: str, backend: str, where: str) -> None:
     if backend != "sbx" or algo == "ppo":
         raise ConfigError(f"{where}: smoothness needs backend 'sbx' and sac or td3, got "
                           f"backend {backend!r}, algo {algo!r}")
-    if set(spec) != set(SMOOTHNESS_KEYS):
-        raise ConfigError(f"{where}: smoothness takes the keys {sorted(SMOOTHNESS_KEYS)}, "
-                          f"got {sorted(spec)}")
+    if not set(SMOOTHNESS_REQUIRED) <= set(spec) <= set(SMOOTHNESS_KEYS):
+        raise ConfigError(f"{where}: smoothness takes the keys {sorted(SMOOTHNESS_REQUIRED)} "
+                          f"and optionally 'inputs', got {sorted(spec)}")
     for key, value in spec.items():
         _check_type(value, SMOOTHNESS_KEYS[key][0], f"smoothness.{key}", where)
-        if not value >= 0:
+        if key == "inputs":
+            if value not in SMOOTHNESS_INPUTS:
+                raise ConfigError(f"{where}: smoothness.inputs must be one of "
+                                  f"{list(SMOOTHNESS_INPUTS)}, got {value!r}")
+        elif not value >= 0:
             raise ConfigError(f"{where}: smoothness.{key} must be >= 0, got {value!r}")
 
 

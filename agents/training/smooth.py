@@ -6,20 +6,26 @@ deterministic action at an observation and at that observation plus Gaussian noi
     loss += weight * mean over the batch of |mu(s) - mu(s + sigma eps)|^2, eps ~ N(0, I),
 
 in the normalized observation's units (VecNormalize's), so that a policy does not answer the
-sensors' noise with rotor commands swinging step to step.
+sensors' noise with rotor commands swinging step to step. With a `mask` (the env's
+`sensor_entries`) only the entries the sensors' noise enters are moved: the policy stays free
+to answer the noise-free ones (attitude, rotors, phase, the moving average of the error) with
+high gains.
 """
 
 from __future__ import annotations
 
 
-def smooth_class(algo: str, weight: float, sigma: float):
-    """sbx's SAC or TD3 with the spatial smoothness term of `weight` at noise `sigma`."""
+def smooth_class(algo: str, weight: float, sigma: float, mask=None):
+    """sbx's SAC or TD3 with the spatial smoothness term of `weight` at noise `sigma`, on the
+    observation entries where `mask` (one per entry) is true, or all."""
     import jax
     import jax.numpy as jnp
     import sbx
 
+    scale = sigma if mask is None else sigma * jnp.asarray(mask, dtype=jnp.float32)
+
     def gap(apply, params, observations, mode, key):
-        nearby = observations + sigma * jax.random.normal(key, observations.shape)
+        nearby = perturbed(observations, key, scale)
         return weight * jnp.sum((mode - apply(params, nearby)) ** 2, axis=-1).mean()
 
     @jax.jit
@@ -57,3 +63,11 @@ def smooth_class(algo: str, weight: float, sigma: float):
 
     base, update = {"sac": (sbx.SAC, update_sac_actor), "td3": (sbx.TD3, update_td3_actor)}[algo]
     return type(f"Smooth{base.__name__}", (base,), {"update_actor": staticmethod(update)})
+
+
+def perturbed(observations, key, scale):
+    """observations + scale * eps, eps ~ N(0, I) drawn with `key` (scale: a number or one per
+    entry)."""
+    import jax
+
+    return observations + scale * jax.random.normal(key, observations.shape)

@@ -80,8 +80,17 @@ def _new_run(algo, env_id, seed, block, conf, overrides, run_dir, threads,
     return Run(run_dir, algo, env_id, seed, block, conf_data, meta, save_replay_buffer)
 
 
+def _smoothness(block: dict, env) -> dict | None:
+    """The smoothness term's arguments (`smooth.smooth_class`): with inputs "sensors", the
+    env's `sensor_entries` as its mask."""
+    spec = dict(block.get("smoothness") or {})
+    if spec.pop("inputs", "all") == "sensors":
+        spec["mask"] = np.asarray(env.get_attr("sensor_entries")[0], dtype=bool)
+    return spec or None
+
+
 def _build_model(run: Run, env):
-    klass = cfg.algo_class(run.algo, cfg.backend_of(run.block), run.block.get("smoothness"))
+    klass = cfg.algo_class(run.algo, cfg.backend_of(run.block), _smoothness(run.block, env))
     if run.resumed:
         from stable_baselines3.common.vec_env import VecNormalize
 

@@ -19,7 +19,7 @@ from ..tasks import checks
 from ..tasks.tasks import TASKS, Task
 from . import estimate, kernels
 from . import layout as L
-from .observation import ERR_AVG_TAU, obs_low
+from .observation import ERR_AVG_TAU, obs_low, sensor_entries
 from .profiles import Profile, resolve
 from .reward import DEFAULT_WEIGHTS, HEADING_REWARDS, R_MAX, best_step  # R_MAX: default weights
 
@@ -410,6 +410,11 @@ class QuadCore:
     def obs_low(self) -> np.ndarray:
         """Lower bounds of the observation (the upper bounds are their negatives)."""
         return obs_low(self.task, self.action_history, self.privileged_obs, self.filtered_obs)
+
+    def sensor_entries(self) -> np.ndarray:
+        """Which observation entries this step's sensor noise enters (bool)."""
+        return sensor_entries(self.task, self.action_history, self.privileged_obs,
+                              self.filtered_obs)
 
     def action_bounds(self) -> tuple[float, float]:
         return (-1.0, 1.0) if self.action_type == "normalized" else (0.0, self.w_max)

@@ -20,25 +20,46 @@ POS_ERR_MAX, VEL_MAX, RATE_MAX = 10.0, 20.0, 40.0
 FORCE_MAX = 10.0  # bound of the privileged disturbance force [N]
 
 
+def _parts(task, action_history: int, privileged: bool, filtered: bool) -> list:
+    """The observation's parts in order: (lower bounds, whether this step's sensor noise
+    enters them: raw and filtered position, velocity and rate terms; not the attitude, the
+    rotors, the yaw terms, the phase, the actions or the moving average, whose noise is a
+    fourteenth of the position's)."""
+    parts = [(np.full(3, POS_ERR_MAX), True), (np.full(3, VEL_MAX), True),
+             (np.full(3, VEL_MAX), True), (np.ones(9), False), (np.full(3, RATE_MAX), True),
+             (np.ones(4), False), (np.ones(2), False), (np.full(3, POS_ERR_MAX), False)]
+    assert sum(len(b) for b, _ in parts) == L.OBS_BASE_DIM  # what the compiled step writes first
+    for _ in task.preview_s:
+        parts += [(np.full(3, POS_ERR_MAX), True), (np.full(3, VEL_MAX), True), (np.ones(2), False)]
+    if task.phase_obs:
+        parts += [(np.ones(task.n_phases), False), (np.full(3, POS_ERR_MAX), True),
+                  (np.ones(2), False)]
+    parts.append((np.ones(4 * action_history), False))
+    if filtered:
+        parts += [(np.full(3, POS_ERR_MAX), True), (np.full(3, VEL_MAX), True),
+                  (np.full(3, estimate.D_MAX), True)]
+    if privileged:  # noise-free by design
+        parts += [(np.full(3, POS_ERR_MAX), False), (np.full(3, VEL_MAX), False),
+                  (np.full(3, RATE_MAX), False), (np.full(3, FORCE_MAX), False),
+                  (np.ones(L.MISMATCH_DIM), False)]
+    return parts
+
+
 def obs_low(task, action_history: int = 0, privileged: bool = False,
             filtered: bool = False) -> np.ndarray:
     """Lower bounds of `task`'s observation (the upper bounds are their negatives), float32,
     with the options at its end: `action_history` actions, the filtered block, the privileged
     block."""
-    parts = [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, VEL_MAX), np.ones(9),
-             np.full(3, RATE_MAX), np.ones(4), np.ones(2), np.full(3, POS_ERR_MAX)]
-    assert sum(map(len, parts)) == L.OBS_BASE_DIM  # what the compiled step writes first
-    for _ in task.preview_s:
-        parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.ones(2)]
-    if task.phase_obs:
-        parts += [np.ones(task.n_phases), np.full(3, POS_ERR_MAX), np.ones(2)]
-    parts.append(np.ones(4 * action_history))
-    if filtered:
-        parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, estimate.D_MAX)]
-    if privileged:
-        parts += [np.full(3, POS_ERR_MAX), np.full(3, VEL_MAX), np.full(3, RATE_MAX),
-                  np.full(3, FORCE_MAX), np.ones(L.MISMATCH_DIM)]
-    return -np.concatenate(parts).astype(np.float32)
+    parts = _parts(task, action_history, privileged, filtered)
+    return -np.concatenate([b for b, _ in parts]).astype(np.float32)
+
+
+def sensor_entries(task, action_history: int = 0, privileged: bool = False,
+                   filtered: bool = False) -> np.ndarray:
+    """Which entries of `task`'s observation this step's sensor noise enters (bool; see
+    `_parts`), whatever the profile's noise levels."""
+    parts = _parts(task, action_history, privileged, filtered)
+    return np.concatenate([np.full(len(b), noisy) for b, noisy in parts]).astype(bool)
 
 
 @inline

@@ -58,7 +58,11 @@ ENV_DOC = """
 
     The envs' `privileged_dim` is the length of the privileged block (0 without it): an actor
     takes `obs[..., :-privileged_dim]`, a critic all of it (`agents.learned.policies`). Offsets:
-    `quad_env.envs.layout` (`OBS_*`, `PRIV_*`, `FILTERED_DIM`).
+    `quad_env.envs.layout` (`OBS_*`, `PRIV_*`, `FILTERED_DIM`). The envs' `sensor_entries`
+    (bool, one per value) marks the values this step's sensor noise enters: the position,
+    velocity and rate terms, raw, previewed and filtered (not the attitude, rotors, yaw terms,
+    phase, actions, the privileged block or the moving average, whose noise is a fourteenth
+    of the position's): for regularisers that should act along the noise only.
 
     Filtered observation (`quad_env.envs.estimate`): per world axis a steady-state Kalman
     filter with states position p, velocity v and disturbance acceleration d. Prediction over
@@ -238,6 +242,7 @@ class QuadEnv(gym.Env):
         self.kwargs = dict(kwargs)
         self.core = QuadCore(task, 1, **kwargs)
         self.privileged_dim = self.core.privileged_dim  # the observation's last values
+        self.sensor_entries = self.core.sensor_entries()
         lo, hi = self.core.action_bounds()
         self.action_space = gym.spaces.Box(np.float32(lo), np.float32(hi), (4,), np.float32)
         low = self.core.obs_low()
@@ -353,6 +358,7 @@ class QuadVectorEnv(VectorEnv):
         self.kwargs = dict(kwargs)
         self.core = QuadCore(task, self.num_envs, **kwargs)
         self.privileged_dim = self.core.privileged_dim  # the observation's last values
+        self.sensor_entries = self.core.sensor_entries()
         self.max_episode_steps = max_episode_steps
         self.core.set_time_limit(max_episode_steps)
         self.metadata = {**self.metadata, "autoreset_mode": self.autoreset_mode,

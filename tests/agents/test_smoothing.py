@@ -127,3 +127,37 @@ def test_the_spatial_term_makes_the_actor_answer_noise_less(algo):
                 state, _, _, key = update(state, pol.qf_state, obs, key)
         gaps[weight] = float(jnp.mean(jnp.sum((mode(state, obs) - mode(state, probe)) ** 2, -1)))
     assert gaps[100.0] < 0.5 * gaps[0.0], gaps
+
+
+
+@pytest.mark.extra("sbx")
+def test_a_masked_term_moves_the_masked_entries_only():
+    """The term's noise moves the entries its mask marks, by sigma, and no others: with
+    nothing marked the term is zero and the updates are those without it."""
+    import jax
+    import jax.numpy as jnp
+
+    from agents.training.smooth import perturbed, smooth_class
+
+    sigma, mask = 0.3, np.arange(30) < 15
+    obs = jnp.asarray(np.random.default_rng(1).normal(size=(4096, 30)), dtype=jnp.float32)
+    moved = np.asarray(perturbed(obs, jax.random.PRNGKey(0), sigma * jnp.asarray(mask)) - obs)
+    assert np.all(moved[:, ~mask] == 0.0)
+    np.testing.assert_allclose(moved[:, mask].std(), sigma, rtol=0.03)
+    model = smooth_class("td3", 0.0, sigma)("MlpPolicy", SB3VecEnv.make(HOVER, 2), seed=1,
+                                            learning_rate=1e-3,
+                                            policy_kwargs={"net_arch": [32, 32]})
+    pol = model.policy
+
+    def trained(weight, m):
+        update = smooth_class("td3", weight, sigma, m).update_actor
+        state, key = pol.actor_state, jax.random.PRNGKey(0)
+        for _ in range(20):
+            state, _, _, key = update(state, pol.qf_state, obs[:256], key)
+        return jax.tree_util.tree_leaves(state.params)
+
+    plain, none_marked, half = (trained(0.0, None), trained(100.0, np.zeros(30, bool)),
+                                trained(100.0, mask))
+    for a, b in zip(plain, none_marked, strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-7)
+    assert any(not np.allclose(a, b) for a, b in zip(plain, half, strict=True))

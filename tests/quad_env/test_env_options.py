@@ -158,6 +158,31 @@ def test_filtered_block_follows_a_noise_free_observation_and_stays_above_the_gro
         assert np.all(np.abs(obs[:, -L.FILTERED_DIM + 6:]) <= estimate.D_MAX)
 
 
+@pytest.mark.parametrize("env_id", ["quad_env/Circle-v1", "quad_env/Maneuver-v1"])
+def test_sensor_entries_are_where_the_sensors_noise_enters(env_id):
+    """The same flight observed with and without sensor noise: the observations differ in
+    the env's `sensor_entries` and in the moving average (by a fraction of the noise), nowhere
+    else; the single and vector envs mark the same entries."""
+    noise = {"obs_noise_pos": 0.005, "obs_noise_vel": 0.01, "obs_noise_rate": 0.01}
+    kw = dict(filtered_obs=True, action_history=1, privileged_obs=True, random_start_time=True)
+    quiet, noisy = gym.make(env_id, **kw), gym.make(env_id, profile_overrides=noise, **kw)
+    mask = noisy.unwrapped.sensor_entries
+    vec = gym.make_vec(env_id, num_envs=2, vectorization_mode="vector_entry_point", **kw)
+    np.testing.assert_array_equal(vec.unwrapped.sensor_entries, mask)
+    assert mask.shape == noisy.observation_space.shape and 0 < mask.sum() < mask.size
+    avg = np.zeros(mask.size, bool)
+    avg[L.OBS_ERR_AVG:L.OBS_ERR_AVG + 3] = True
+    a, _ = quiet.reset(seed=4)
+    b, _ = noisy.reset(seed=4)
+    assert quiet.unwrapped.core.t[0] == noisy.unwrapped.core.t[0] > 2.1  # airborne, the same
+    for _ in range(5):  # (at the reset the disturbance estimate starts at zero in both)
+        a, *_ = quiet.step(np.zeros(4, np.float32))
+        b, *_ = noisy.step(np.zeros(4, np.float32))
+        differs = a != b
+        assert differs[mask].all() and not differs[~mask & ~avg].any()
+        assert np.abs(a - b)[avg].max() < 0.005
+
+
 def test_start_ranges_replace_the_tasks_spreads_and_guided_starts_sit_on_the_reference():
     n = 2000
     env, _ = rollout(HOVER, n=n, profile="perturbed",
