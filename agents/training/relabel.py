@@ -4,8 +4,8 @@ rewards at every curriculum step; without it, old transitions keep paying the ol
 
 The terms come from the training env (`quad_env.envs.sb3.SB3VecEnv.reward_terms`, in
 `layout.REWARD_KEYS` order). Only terms linear in their weight can be rescaled: position,
-velocity, heading, alive, takeoff and flare (the rate and effort terms are capped, and the terminal
-term holds the crash penalty and the Maneuver's landing bonus together).
+velocity, heading, alive, takeoff and the flare's two (the rate and effort terms are capped,
+and the terminal term holds the crash penalty and the Maneuver's landing bonus together).
 """
 
 from __future__ import annotations
@@ -18,7 +18,8 @@ from quad_env.envs.layout import REWARD_KEYS
 # reward weight -> the reward term it scales (linearly)
 LINEAR_TERMS = {"position_weight": "position", "velocity_weight": "velocity",
                 "heading_weight": "heading", "alive_weight": "alive",
-                "takeoff_weight": "takeoff", "flare_weight": "flare"}
+                "takeoff_weight": "takeoff", "flare_weight": "flare",
+                "flare_height_weight": "flare_height"}
 
 
 def terms_env(venv):

@@ -95,6 +95,7 @@ class QuadCore:
                  crash_penalty: float = DEFAULT_WEIGHTS["crash_penalty"],
                  takeoff_weight: float = DEFAULT_WEIGHTS["takeoff_weight"],
                  flare_weight: float = DEFAULT_WEIGHTS["flare_weight"],
+                 flare_height_weight: float = DEFAULT_WEIGHTS["flare_height_weight"],
                  heading_reward: str = HEADING_REWARDS[0],
                  num_threads: int | None = None):
         if isinstance(task, str):
@@ -141,8 +142,8 @@ class QuadCore:
             "max_yaw_err_deg", max_yaw_err_deg, low=0.0, high=180.0, low_open=True))
         weights = dict(zip(L.REWARD_WEIGHTS, (position_weight, velocity_weight, heading_weight,
                                               alive_weight, rate_weight, effort_weight,
-                                              crash_penalty, takeoff_weight, flare_weight),
-                           strict=True))
+                                              crash_penalty, takeoff_weight, flare_weight,
+                                              flare_height_weight), strict=True))
         self.reward_weights = _checked_weights(weights)
         if heading_reward not in HEADING_REWARDS:
             raise ValueError(f"heading_reward must be one of {list(HEADING_REWARDS)}, got "

@@ -28,7 +28,8 @@ from ..tasks import checks as C
 from ..threads import DONE, atomic_add, claim
 from . import layout as L
 from .observation import observe
-from .reward import FLARE_ZONE, flare_term, flight_terms, landing_bonus, takeoff_term
+from .reward import (FLARE_ZONE, flare_height_term, flare_term, flight_terms, landing_bonus,
+                     takeoff_term)
 from .tracking import tracking_errors
 
 # info rows: floats, counts, flags
@@ -180,7 +181,7 @@ def _metrics(i, episode, err, yaw_err, w, rew, landed, env_consts):
 
 @inline
 def _write_info(i, info, counts, flags, t, err, yaw_err, touch, td, phase, crashed, landed,
-                r0, r1, r2, r3, r4, r5, r6, r7, r8):
+                r0, r1, r2, r3, r4, r5, r6, r7, r8, r9):
     """Vehicle i's step keys into its column of the info arrays."""
     info[I_T, i] = t
     info[I_POS_ERR, i] = err
@@ -192,7 +193,7 @@ def _write_info(i, info, counts, flags, t, err, yaw_err, touch, td, phase, crash
     flags[I_LANDED, i] = landed
     info[I_R0, i], info[I_R0 + 1, i], info[I_R0 + 2, i], info[I_R0 + 3, i] = r0, r1, r2, r3
     info[I_R0 + 4, i], info[I_R0 + 5, i], info[I_R0 + 6, i] = r4, r5, r6
-    info[I_R0 + 7, i], info[I_R0 + 8, i] = r7, r8
+    info[I_R0 + 7, i], info[I_R0 + 8, i], info[I_R0 + 9, i] = r7, r8, r9
 
 
 @inline
@@ -255,11 +256,13 @@ def _evaluate_one(i, j, lane, state, episode, noise, noise_idx, ref, ends, task_
     if (env_consts[L.RW_TAKEOFF] > 0 and task_consts[C.C_ON_GROUND] > 0 and s[2] <= 0.0
             and episode[i, L.EP_AIRBORNE] < 0.5 and phase < task_consts[C.C_PH_LINE1]):
         r7 = takeoff_term(w, env_consts)
-    r8 = 0.0
-    if (env_consts[L.RW_FLARE] > 0 and task_consts[C.C_ON_GROUND] > 0 and finite
+    r8 = r9 = 0.0
+    if ((env_consts[L.RW_FLARE] > 0 or env_consts[L.RW_FLARE_HEIGHT] > 0)
+            and task_consts[C.C_ON_GROUND] > 0 and finite
             and s[2] - e_pos[2] < FLARE_ZONE and episode[i, L.EP_AIRBORNE] > 0.5):
         r8 = flare_term(e_vel[2], task_consts[C.C_TD_SPEED_MAX], env_consts)
-    rew = r0 + r1 + r2 + r3 + r4 + r5 + r6 + r7 + r8
+        r9 = flare_height_term(e_pos[2], env_consts)
+    rew = r0 + r1 + r2 + r3 + r4 + r5 + r6 + r7 + r8 + r9
     C.check_step(task_consts, acc, t, dt, s[0:3], s[3:6], yaw_err, heading, e_pos, phase)
     _metrics(i, episode, err, yaw_err, w, rew, landed, env_consts)
     reward[i] = rew
@@ -268,7 +271,7 @@ def _evaluate_one(i, j, lane, state, episode, noise, noise_idx, ref, ends, task_
     # as gymnasium's TimeLimit: truncated at the limit even where also terminated
     trunc[i] = steps_max > 0 and episode[i, L.EP_STEPS] >= steps_max
     _write_info(i, info, counts, flags, t, err, yaw_err, touch, td, phase, crashed, landed,
-                r0, r1, r2, r3, r4, r5, r6, r7, r8)
+                r0, r1, r2, r3, r4, r5, r6, r7, r8, r9)
     _summary(i, episode, task_consts, env_consts, crashed, info, counts, flags)
     observe(i, s, w, rot, heading, k, e_pos, e_vel, yaw_e, phase, noise, q, episode, ref, ends,
             env_consts, obs_lo, obs, env_consts[L.E_ERR_DECAY])

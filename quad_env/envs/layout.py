@@ -87,7 +87,7 @@ REF_DIM = 10
 # of N values): floats (INFO_DIM, N) float64, counts (COUNT_DIM, N) int64, flags (FLAG_DIM, N)
 # bool. The compiled step writes each value in its final type: no conversions in Python.
 REWARD_KEYS = ("position", "velocity", "heading", "alive", "rates", "effort", "terminal",
-               "takeoff", "flare")
+               "takeoff", "flare", "flare_height")
 STEP_FLOAT_KEYS = ("t", "pos_err", "yaw_err", "touchdown_speed") + tuple("reward_" + k
                                                                          for k in REWARD_KEYS)
 STEP_INT_KEYS = ("phase",)
@@ -111,12 +111,12 @@ INFO_ROW = {k: j for keys in (FLOAT_KEYS, INT_KEYS, BOOL_KEYS) for j, k in enume
  E_N_PHASES, E_ERR_DECAY, E_KT_NOMINAL, E_BATTERY_WH, E_ACT_NOISE, E_GUST_STD, E_GUST_PHI,
  E_OBS_POS, E_OBS_VEL, E_OBS_RATE, E_NOISE, E_DELAY, E_MAX_STEPS) = range(22)
 # E_MAX_STEPS: the vector env's time limit (0: none)
-E_WEIGHTS = 22  # 22:31 the reward weights, in REWARD_WEIGHTS order
+E_WEIGHTS = 22  # 22:32 the reward weights, in REWARD_WEIGHTS order
 (E_MAX_POS_ERR, E_ACT_HIST, E_OBS_ACT_HIST, E_PRIVILEGED, E_OBS_PRIVILEGED,
  E_R_MAX, E_HEAD_COSINE, E_MAX_YAW_ERR, E_FILTERED, E_OBS_FILTERED, E_FILT_KT_M,
- E_GRAVITY) = range(31, 43)
-E_FILT_GAIN = 43  # 43:49 the filter's steady gain (3, 2), row-major
-E_DIM = 49  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
+ E_GRAVITY) = range(32, 44)
+E_FILT_GAIN = 44  # 44:50 the filter's steady gain (3, 2), row-major
+E_DIM = 50  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
 # actions in the history, E_OBS_ACT_HIST and E_OBS_PRIVILEGED where they start in the
 # observation; E_R_MAX: the best step reward (the landing bonus pays it per step);
 # E_HEAD_COSINE: 1 for v0's broad heading term (1 + cos e) / 2, 0 for v1's 1 - |e| / pi;
@@ -125,9 +125,9 @@ E_DIM = 49  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never)
 # the reward's weights, as the env's keyword arguments name them
 REWARD_WEIGHTS = ("position_weight", "velocity_weight", "heading_weight", "alive_weight",
                   "rate_weight", "effort_weight", "crash_penalty", "takeoff_weight",
-                  "flare_weight")
+                  "flare_weight", "flare_height_weight")
 (RW_POS, RW_VEL, RW_HEAD, RW_ALIVE, RW_RATE, RW_EFFORT, RW_CRASH, RW_TAKEOFF,
- RW_FLARE) = range(E_WEIGHTS, E_WEIGHTS + 9)
+ RW_FLARE, RW_FLARE_HEIGHT) = range(E_WEIGHTS, E_WEIGHTS + 10)
 
 # ---- start constants `start_consts` (float64): start distribution and parameter mismatch;
 # spreads are already scaled by the start_spread factor

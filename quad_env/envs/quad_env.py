@@ -90,7 +90,10 @@ ENV_DOC = """
     that need one to lift off), flare = -w min((e_vz / 0.01 m/s)^2, 1) (Maneuver,
     `flare_weight` w, default 0: off; e_vz the vertical velocity error) after the climb while
     the reference is below 5 cm: the landing's quality is the vertical speed at one instant,
-    this pays for holding it low at every step of the flare (a large w makes crashing pay);
+    this pays for holding it low at every step of the flare (a large w makes crashing pay),
+    flare_height = -w min((e_z / 0.01 m)^2, 1) (Maneuver, `flare_height_weight` w, default 0:
+    off; e_z the height error) in the same zone: with the flare term alone a policy may hover
+    above the descending reference;
     Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 37 s) to 60 s), q =
     exp(-max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2), ramp = clip(1 - (37 s - t) / 2 s, 0, 1):
     landing softly is worth as much as flying on, and landing ahead of the reference's
@@ -99,7 +102,7 @@ ENV_DOC = """
     The weights are keyword arguments (Gymnasium's `*_weight` convention), defaults as above:
     `position_weight` 1, `velocity_weight` 0.3, `heading_weight` 0.4, `alive_weight` 0.2,
     `rate_weight` 0.02, `effort_weight` 0.05 (the caps 0.05 stay), `crash_penalty` 10,
-    `takeoff_weight` 0, `flare_weight` 0; the
+    `takeoff_weight` 0, `flare_weight` 0, `flare_height_weight` 0; the
     landing bonus pays the best step of the weights given. `set_reward_weights(**w)` changes
     them from the next step on (a training curriculum).
 
@@ -155,7 +158,7 @@ ENV_DOC = """
     | action_history | 0 | append the last k actions to the observation |
     | filtered_obs | False | append the filtered block (a state estimate) |
     | privileged_obs | False | append the privileged block (for critics) |
-    | position_weight ... flare_weight | see Rewards | the reward's weights |
+    | position_weight ... flare_height_weight | see Rewards | the reward's weights |
     | heading_reward | "linear" | the broad heading term: "linear" (v1) or "cosine" (v0) |
     | render_mode | None | "rgb_array" (frames, `quad_env.envs.rendering`) or "human" (live rerun viewer) |
     | render_size | (640, 480) | frame width and height [pixels] |
@@ -174,8 +177,9 @@ ENV_DOC = """
       (`heading_reward="cosine"`); the scripts (train, evaluate, sweep) take -v1 ids only and
       name the -v1 id when given a -v0 one. Changes within v1: a vehicle resting on the
       ground keeps its place and attitude (it had crept under uneven rotor commands: the
-      Maneuver's pad only); `takeoff_weight` and `flare_weight`, off by default, and
-      `info["reward_takeoff"]`, `info["reward_flare"]`;
+      Maneuver's pad only); `takeoff_weight`, `flare_weight` and `flare_height_weight`, off
+      by default, and `info["reward_takeoff"]`, `info["reward_flare"]`,
+      `info["reward_flare_height"]`; the `sensor_entries` attribute;
       random start times: a Maneuver start after the takeoff has climbed (its touchdown lands;
       it had sat on the pad through the flare), and no airborne start is put on the ground.
     - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):

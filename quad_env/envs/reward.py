@@ -38,8 +38,13 @@ W_TAKEOFF, TAKEOFF_THRUST = 0.0, 1.2
 # Like the takeoff slope it is outside the bound above: at w = 3 over the 10 s flare it outweighed
 # the crash penalty, and SAC learned to dive onto the pad (docs/training.md).
 W_FLARE, FLARE_ZONE = 0.0, 0.05
+# Maneuver, a training option (0: off): in the same zone, -w min((e_z / FLARE_HEIGHT)^2, 1). The
+# flare term lets a policy hover: SAC held 1 to 3 cm above the descending reference and touched
+# down seconds late or never; holding the height too is what the baseline's position loop does
+W_FLARE_HEIGHT, FLARE_HEIGHT = 0.0, 0.01
 DEFAULT_WEIGHTS = dict(zip(L.REWARD_WEIGHTS, (W_POS, W_VEL, W_HEAD, W_ALIVE, W_RATE, W_EFFORT,
-                                              CRASH_PENALTY, W_TAKEOFF, W_FLARE), strict=True))
+                                              CRASH_PENALTY, W_TAKEOFF, W_FLARE, W_FLARE_HEIGHT),
+                           strict=True))
 # Maneuver landing bonus: full from the reference's touchdown time on, zero this long before
 # it [s]. Over 2 s, the bonus gained by waiting (~1,300 per s) matches what a discount of 0.99
 # per 20 ms step takes from it, so a learner has no reason to land early.
@@ -102,6 +107,13 @@ def flare_term(e_vz, v_td, ec):
     """The flare term (weight `layout.RW_FLARE` in the env constants `ec`) for the vertical
     velocity error e_vz [m/s] against the touchdown bound v_td [m/s]."""
     return -ec[L.RW_FLARE] * min((e_vz / v_td) ** 2, 1.0)
+
+
+@inline
+def flare_height_term(e_z, ec):
+    """The flare height term (weight `layout.RW_FLARE_HEIGHT` in the env constants `ec`) for the
+    height error e_z [m]."""
+    return -ec[L.RW_FLARE_HEIGHT] * min((e_z / FLARE_HEIGHT) ** 2, 1.0)
 
 
 @inline

@@ -96,7 +96,8 @@ def test_only_the_linear_terms_can_be_relabelled_and_the_buffer_needs_the_env():
     with pytest.raises(ValueError, match="rate_weight"):
         buf.relabel({"rate_weight": 2.0})
     assert set(LINEAR_TERMS) == {"position_weight", "velocity_weight", "heading_weight",
-                                 "alive_weight", "takeoff_weight", "flare_weight"}
+                                 "alive_weight", "takeoff_weight", "flare_weight",
+                                 "flare_height_weight"}
 
 
 def test_td3_with_a_relabelling_curriculum_keeps_its_buffer_at_the_weights_in_force(tmp_path):

@@ -450,3 +450,21 @@ def test_flare_term_pays_the_vertical_speed_error_near_the_ground_after_the_clim
     assert all(row[0] == 0.0 for row in _flown_maneuver(cut=0.1))
     _, hover = rollout(HOVER, steps=30, flare_weight=w)
     assert all(info["reward_flare"] == 0.0 for _, _, info, *_ in hover[1:])
+
+
+def test_flare_height_term_pays_the_height_error_in_the_flares_zone():
+    w = 2.0
+    rows = _flown_maneuver(flare_height_weight=w)
+    terms = np.array([row[4]["reward_flare_height"] for row in rows])
+    z = np.array([row[1] for row in rows])
+    z_ref = np.array([row[5] for row in rows])
+    near = (np.maximum.accumulate(z) > 0.2) & (z_ref < 0.05)
+    assert np.all(terms[~near] == 0.0) and near.sum() > 300
+    expect = -w * np.minimum(((z - z_ref) / 0.01) ** 2, 1.0)
+    np.testing.assert_allclose(terms[near][:-1], expect[near][:-1], rtol=1e-9, atol=1e-12)
+    assert terms[near].min() < 0.0 and all(row[0] == 0.0 for row in rows)  # the flare's: off
+    for *_, r, info, _ in rows:
+        assert r == pytest.approx(sum(info["reward_" + k] for k in L.REWARD_KEYS))
+    late = _flown_maneuver(cut=0.06, flare_height_weight=w)  # falling from 6 cm: capped
+    assert min(row[4]["reward_flare_height"] for row in late) == -w
+    assert all(row[4]["reward_flare_height"] == 0.0 for row in _flown_maneuver(cut=0.1))

@@ -1,8 +1,10 @@
 algo: sac
 env_id: quad_env/Maneuver-v1
-seed: 2
+seed: 0
 conf_file: configs/sac.yaml
-overrides: {}
+overrides:
+  smoothness:
+    sigma: 0.15
 config:
   policy: MlpPolicy
   backend: sbx
@@ -31,7 +33,7 @@ config:
     layer_norm: true
   smoothness:
     weight: 100.0
-    sigma: 0.05
+    sigma: 0.15
   actor_average: 10000
   max_episode_steps: 1000
   env_kwargs:
