@@ -40,7 +40,9 @@ W_TAKEOFF, TAKEOFF_THRUST = 0.0, 1.2
 W_FLARE, FLARE_ZONE = 0.0, 0.05
 # Maneuver, a training option (0: off): in the same zone, -w min((e_z / FLARE_HEIGHT)^2, 1). The
 # flare term lets a policy hover: SAC held 1 to 3 cm above the descending reference and touched
-# down seconds late or never; holding the height too is what the baseline's position loop does
+# down seconds late or never; holding the height too is what the baseline's position loop does.
+# At w = 1 beside a flare weight of 1 a step in the zone could cost more than it pays, and SAC
+# touched down hard where the zone begins (docs/training.md)
 W_FLARE_HEIGHT, FLARE_HEIGHT = 0.0, 0.01
 DEFAULT_WEIGHTS = dict(zip(L.REWARD_WEIGHTS, (W_POS, W_VEL, W_HEAD, W_ALIVE, W_RATE, W_EFFORT,
                                               CRASH_PENALTY, W_TAKEOFF, W_FLARE, W_FLARE_HEIGHT),

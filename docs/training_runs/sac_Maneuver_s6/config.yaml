@@ -1,0 +1,193 @@
+algo: sac
+env_id: quad_env/Maneuver-v1
+seed: 0
+conf_file: configs/sac.yaml
+overrides:
+  env_kwargs:
+    flare_height_weight: 1.0
+  smoothness:
+    inputs: sensors
+config:
+  policy: MlpPolicy
+  backend: sbx
+  n_envs: 16
+  normalize:
+    norm_obs: true
+    norm_reward: false
+    clip_obs: 10.0
+  n_timesteps: 1000000
+  learning_rate: 0.0003
+  buffer_size: 1000000
+  learning_starts: 10000
+  batch_size: 256
+  tau: 0.005
+  gamma: 0.99
+  train_freq: 1
+  gradient_steps: 8
+  policy_delay: 2
+  ent_coef: auto_0.05
+  target_entropy: -6.0
+  policy_kwargs:
+    net_arch:
+    - 64
+    - 64
+    activation_fn: tanh
+    layer_norm: true
+  smoothness:
+    weight: 100.0
+    sigma: 0.05
+    inputs: sensors
+  actor_average: 10000
+  max_episode_steps: 1000
+  env_kwargs:
+    profile: perturbed
+    random_start_time: 0.5
+    max_pos_err: 1.0
+    guided_start_fraction: 0.5
+    takeoff_weight: 3.0
+    heading_weight: 1.0
+    flare_weight: 1.0
+    filtered_obs: true
+    flare_height_weight: 1.0
+  eval:
+    freq: 100000
+    n_episodes: 20
+    profiles:
+    - nominal
+    - perturbed
+  checkpoint_freq: 100000
+env:
+  defaults:
+    vehicle: ae352
+    profile: nominal
+    profile_overrides: null
+    control_hz: 50.0
+    substeps: 1
+    integrator: rk4
+    action_type: normalized
+    random_start_time: false
+    start_spread: null
+    start_ranges: null
+    guided_start_fraction: 0.0
+    action_history: 0
+    filtered_obs: false
+    privileged_obs: false
+    max_pos_err: null
+    max_yaw_err_deg: null
+    position_weight: 1.0
+    velocity_weight: 0.3
+    heading_weight: 0.4
+    alive_weight: 0.2
+    rate_weight: 0.02
+    effort_weight: 0.05
+    crash_penalty: 10.0
+    takeoff_weight: 0.0
+    flare_weight: 0.0
+    flare_height_weight: 0.0
+    heading_reward: linear
+  max_episode_steps: 3000
+  observation_dim: 71
+  action_dim: 4
+  probe:
+    rewards:
+    - -1.366767168045044
+    - 0.5903013944625854
+    - 2.093559741973877
+    - 2.989149332046509
+    - 4.672049522399902
+    - 4.685776233673096
+    - 7.708904266357422
+    - 7.5138421058654785
+    - 7.349524974822998
+    - 7.088881492614746
+    - 6.7404561042785645
+    - 6.311888694763184
+    - 5.875361442565918
+    - -4.50220251083374
+    - 6.274121284484863
+    - -15.456607818603516
+    - 2.117316246032715
+    - 2.6889617443084717
+    - 3.1763861179351807
+    - 3.3618524074554443
+    - 3.477067708969116
+    - 3.5846738815307617
+    - 3.705789804458618
+    - 3.62892484664917
+    - 3.3809685707092285
+    - 3.2071595191955566
+    - 4.790064811706543
+    - 4.788036346435547
+    - -3.656931161880493
+    - 7.994935035705566
+    - 7.929557800292969
+    - 7.815444469451904
+    - 7.686709880828857
+    - 7.604979991912842
+    - -2.6564502716064453
+    - 5.320361614227295
+    - 5.258428573608398
+    - 4.77536153793335
+    - -5.712155342102051
+    - -6.131951332092285
+    - 4.045340061187744
+    - 3.99983549118042
+    - -6.074951648712158
+    - 2.7993218898773193
+    - 4.080618858337402
+    - 1.137063980102539
+    - -0.03368973731994629
+    - 0.3549226224422455
+    - 0.8068286180496216
+    - 1.2954230308532715
+    obs_mean:
+    - 0.07759274542331696
+    - 0.09176383912563324
+    - 0.10150531679391861
+    - 0.10773289948701859
+    - 0.11462607979774475
+    - 0.12123094499111176
+    - 0.13656118512153625
+    - 0.1547858864068985
+    - 0.1749960333108902
+    - 0.19582565128803253
+    - 0.21686266362667084
+    - 0.23746129870414734
+    - 0.2550000548362732
+    - 0.2046319991350174
+    - 0.21132546663284302
+    - 0.07901809364557266
+    - 0.08887846767902374
+    - 0.09591985493898392
+    - 0.09989941120147705
+    - 0.10168972611427307
+    - 0.10199488699436188
+    - 0.10070991516113281
+    - 0.09860798716545105
+    - 0.09522409737110138
+    - 0.09009841084480286
+    - 0.08471862226724625
+    - 0.06986790150403976
+    - 0.054558757692575455
+    - 0.09250351786613464
+    - 0.0726519525051117
+    - 0.05428134277462959
+    - 0.03891448676586151
+    - 0.026702027767896652
+    - 0.019851742312312126
+    - 0.0506625771522522
+    - 0.06005796417593956
+    - 0.07143720984458923
+    - 0.08535972237586975
+    - 0.1231096163392067
+    - 0.1362626999616623
+    - 0.1474514752626419
+    - 0.16113033890724182
+    - 0.12982696294784546
+    - 0.1466224044561386
+    - 0.12770602107048035
+    - 0.13828492164611816
+    - 0.1059299185872078
+    - 0.10826310515403748
+    - 0.11043493449687958
+    - 0.11229583621025085
