@@ -1,10 +1,8 @@
 algo: sac
 env_id: quad_env/Maneuver-v1
-seed: 0
+seed: 2
 conf_file: configs/sac.yaml
-overrides:
-  smoothness:
-    sigma: 0.15
+overrides: {}
 config:
   policy: MlpPolicy
   backend: sbx
@@ -33,7 +31,7 @@ config:
     layer_norm: true
   smoothness:
     weight: 100.0
-    sigma: 0.15
+    sigma: 0.05
   actor_average: 10000
   max_episode_steps: 1000
   env_kwargs:
