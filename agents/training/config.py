@@ -302,8 +302,9 @@ def _check_smoothing(block: dict, algo: str, backend: str, where: str) -> None:
         raise ConfigError(f"{where}: smoothness needs backend 'sbx' and sac or td3, got "
                           f"backend {backend!r}, algo {algo!r}")
     if not set(SMOOTHNESS_REQUIRED) <= set(spec) <= set(SMOOTHNESS_KEYS):
+        optional = sorted(set(SMOOTHNESS_KEYS) - set(SMOOTHNESS_REQUIRED))
         raise ConfigError(f"{where}: smoothness takes the keys {sorted(SMOOTHNESS_REQUIRED)} "
-                          f"and optionally 'inputs', got {sorted(spec)}")
+                          f"and optionally {', '.join(map(repr, optional))}, got {sorted(spec)}")
     for key, value in spec.items():
         _check_type(value, SMOOTHNESS_KEYS[key][0], f"smoothness.{key}", where)
         if key == "inputs":

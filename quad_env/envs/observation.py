@@ -30,7 +30,8 @@ def _parts(task, action_history: int, privileged: bool, filtered: bool) -> list:
              (np.ones(4), False), (np.ones(2), False), (np.full(3, POS_ERR_MAX), False)]
     assert sum(len(b) for b, _ in parts) == L.OBS_BASE_DIM  # what the compiled step writes first
     for _ in task.preview_s:
-        parts += [(np.full(3, POS_ERR_MAX), True), (np.full(3, VEL_MAX), True), (np.ones(2), False)]
+        parts += [(np.full(3, POS_ERR_MAX), True), (np.full(3, VEL_MAX), True),
+                  (np.ones(2), False)]
     if task.phase_obs:
         parts += [(np.ones(task.n_phases), False), (np.full(3, POS_ERR_MAX), True),
                   (np.ones(2), False)]

@@ -28,7 +28,8 @@ def test_configs_name_a_backend_and_what_it_does_not_take_is_refused(tmp_path):
            ({"smoothness": {"weight": 1.0, "sigma": 0.1}}, "sac",
             "smoothness needs backend 'sbx' and sac or td3, got backend 'sb3'"),
            ({"backend": "sbx", "smoothness": {"weight": 1.0}}, "sac",
-            "smoothness takes the keys ['sigma', 'weight'] and optionally 'inputs', got ['weight']"),
+            "smoothness takes the keys ['sigma', 'weight'] and optionally 'inputs', got "
+            "['weight']"),
            ({"backend": "sbx", "smoothness": {"weight": 1.0, "sigma": 0.1, "inputs": "some"}},
             "sac", "smoothness.inputs must be one of ['all', 'sensors'], got 'some'"),
            ({"backend": "sbx", "smoothness": {"weight": -1.0, "sigma": 0.1}}, "td3",

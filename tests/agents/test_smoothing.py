@@ -129,7 +129,6 @@ def test_the_spatial_term_makes_the_actor_answer_noise_less(algo):
     assert gaps[100.0] < 0.5 * gaps[0.0], gaps
 
 
-
 @pytest.mark.extra("sbx")
 def test_a_masked_term_moves_the_masked_entries_only():
     """The term's noise moves the entries its mask marks, by sigma, and no others: with
