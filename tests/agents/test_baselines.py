@@ -146,3 +146,35 @@ def test_predict_batched_equals_single_and_works_with_sb3_evaluate_policy():
     hover = Monitor(gym.make(IDS[0]))
     mean, _ = evaluate_policy(FeedForwardAgent.for_env(hover), hover, n_eval_episodes=1)
     assert mean > 0.9 * 6000 * R_MAX
+
+
+def test_feedback_gains_follow_the_flight_plan():
+    # 2.5 rad/s where position is judged, 2 rad/s for the flight plan that lands
+    gains = {i: FeedbackAgent.for_env(gym.make(i)).w_pos for i in IDS}
+    assert gains == {IDS[0]: 2.5, IDS[1]: 2.5, IDS[2]: 2.0}
+    assert FeedbackAgent.for_env(gym.make(IDS[0])).t_flare is None
+    # binding to another task re-picks the default and keeps a gain given explicitly
+    fb = FeedbackAgent.for_env(gym.make(IDS[0]))
+    fb.bind(gym.make(IDS[2]))
+    assert fb.w_pos == 2.0 and fb.t_flare == 27.0
+    fb = FeedbackAgent.for_env(gym.make(IDS[0]), w_pos=1.5)
+    fb.bind(gym.make(IDS[2]))
+    assert fb.w_pos == 1.5
+
+
+@pytest.mark.parametrize("speed", [0.0005, 0.001])
+def test_the_feedback_landing_descends_at_its_own_speed_from_the_flare(speed):
+    # the reference's flare starts 10 mm up at 27 s and descends at 1 mm/s; the agent's vertical
+    # target descends from there at landing_speed, and the nominal vehicle rides it down
+    env = gym.make(IDS[2])
+    fb = FeedbackAgent.for_env(env, landing_speed=speed)
+    ref = env.unwrapped.core.task.reference
+    assert ref.sample(np.array([27.0])).pos[0, 2] == pytest.approx(0.010)
+    res = run_episodes(fb, IDS[2], 1, log=True)
+    ep, a = res.episodes[0], res.logs[0].arrays()
+    assert ep["is_success"] and ep["terminated"]
+    t_touch = a["t"][-1]
+    assert t_touch == pytest.approx(27.0 + 0.010 / speed, abs=0.5)
+    creep = (a["t"] > 29.0) & (a["t"] < t_touch - 1.0)
+    np.testing.assert_allclose(a["vel_w"][creep, 2], -speed, rtol=0.05)
+    assert ep["touchdown_speed_final"] == pytest.approx(speed, rel=0.1)
