@@ -62,6 +62,10 @@ class FeedbackAgent(AnalyticAgent):
                  w_att: float = 12.0, zeta_att: float = 0.9, w_pos: float | None = None,
                  w_pos_z: float = 4.0, landing_speed: float = LANDING_SPEED,
                  w_land: float = 2.0, zeta_land: float = 2.0):
+        for name, v in (("landing_speed", landing_speed), ("w_land", w_land),
+                        ("zeta_land", zeta_land)):
+            if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
+                raise ValueError(f"FeedbackAgent {name} must be a finite number > 0, got {v!r}")
         names = getattr(reference, "phase_names", ())
         # start of the reference's flare [s]; None: a flight plan without a landing
         self.t_flare = float(reference.starts[names.index("flare")]) if "flare" in names else None

@@ -3,7 +3,7 @@ targets of the training issue.
 
 Usage: python benchmarks/learning/bench_training.py [--algos ppo sac td3]
        [--tasks Hover Circle Maneuver]
-           [--seeds 0 1 2] [--train] [--runs runs/bench] [--episodes 50]
+           [--seeds 0 1 2] [--train] [--runs runs/bench] [--episodes 50] [--no-records]
 
 Seed 0 is the shipped policy (`policies/<algo>/<env>`, trained by exactly that command; TD3
 ships Hover only). Other seeds are run folders `<runs>/<algo>_<task>_s<seed>`; with `--train` a
@@ -13,7 +13,8 @@ success definition): 50 per profile, 100 for the Maneuver (the issue's numbers),
 the feedback baseline flies the same episodes. It prints one row per run, then the medians and
 worst seeds against the targets, and copies each run's small files (config.yaml, meta.json,
 evaluations.csv) to docs/training_runs/ for the learning curves
-(`benchmarks/learning/plot_training.py`).
+(`benchmarks/learning/plot_training.py`); `--no-records` leaves them (runs that are not the
+recipes').
 Wall-clock is what train.py recorded: RL training plus a warm start's, without process start.
 """
 
@@ -80,6 +81,9 @@ def main() -> None:
     ap.add_argument("--train", action="store_true", help="train the runs that are missing")
     ap.add_argument("--episodes", type=int, default=50, help="per profile (Maneuver: 2x)")
     ap.add_argument("--seed", type=int, default=1000, help="first evaluation seed")
+    ap.add_argument("--no-records", dest="records", action="store_false",
+                    help="do not copy the runs' records to docs/training_runs (for runs that "
+                         "are not the recipes')")
     a = ap.parse_args()
     print(f"# bench_training: {time.strftime('%Y-%m-%d %H:%M')}, {platform.machine()}, "
           f"{os.cpu_count()} CPUs; `python benchmarks/learning/bench_training.py "
@@ -110,11 +114,12 @@ def main() -> None:
                 print(f"| {algo} | {task} | {seed} | {meta['timesteps']:,} | {wall / 60:.2f} | "
                       f"{nom:.0%} | {per:.0%} | {feedback[task][1]:.0%} | "
                       f"{(meta.get('git_commit') or '?')[:10]} |", flush=True)
-                dest = CURVES / f"{algo}_{task}_s{seed}"
-                dest.mkdir(parents=True, exist_ok=True)
-                for name in ("config.yaml", "meta.json", "evaluations.csv"):
-                    if (folder / name).is_file():
-                        shutil.copy(folder / name, dest / name)
+                if a.records:
+                    dest = CURVES / f"{algo}_{task}_s{seed}"
+                    dest.mkdir(parents=True, exist_ok=True)
+                    for name in ("config.yaml", "meta.json", "evaluations.csv"):
+                        if (folder / name).is_file():
+                            shutil.copy(folder / name, dest / name)
             if rows:
                 summary[(algo, task)] = np.array(rows)
     print("\n| algo | task | seeds | median wall-clock [min] | target | worst nominal | worst "

@@ -160,6 +160,10 @@ def test_feedback_gains_follow_the_flight_plan():
     fb = FeedbackAgent.for_env(gym.make(IDS[0]), w_pos=1.5)
     fb.bind(gym.make(IDS[2]))
     assert fb.w_pos == 1.5
+    for bad in ({"landing_speed": 0.0}, {"w_land": float("nan")}, {"zeta_land": "2"}):
+        (name, value), = bad.items()
+        with pytest.raises(ValueError, match=f"{name} must be a finite number > 0, got {value!r}"):
+            FeedbackAgent.for_env(gym.make(IDS[2]), **bad)
 
 
 @pytest.mark.parametrize("speed", [0.0005, 0.001])
