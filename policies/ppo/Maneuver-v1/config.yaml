@@ -73,6 +73,8 @@ env:
     effort_weight: 0.05
     crash_penalty: 10.0
     takeoff_weight: 0.0
+    flare_weight: 0.0
+    flare_height_weight: 0.0
     heading_reward: linear
   max_episode_steps: 3000
   observation_dim: 62
