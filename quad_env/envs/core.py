@@ -33,7 +33,8 @@ MAX_ACTION_HISTORY = 256
 # keyword arguments that change what a policy observes (an evaluation must pass them too) ...
 OBSERVATION_OPTIONS = ("action_history", "filtered_obs", "privileged_obs")
 # ... and those that only shape training episodes: their starts, ends and reward
-TRAINING_OPTIONS = ("start_spread", "random_start_time", "start_ranges", "guided_start_fraction",
+TRAINING_OPTIONS = ("start_spread", "random_start_time", "start_time_min", "start_ranges",
+                    "guided_start_fraction",
                     "max_pos_err", "max_yaw_err_deg", "heading_reward", *L.REWARD_WEIGHTS)
 # start_ranges keys -> (the task's attribute it replaces, the factor into SI, the largest value)
 START_RANGES = {"pos_m": ("start_pos_spread", 1.0, 5.0),
@@ -81,7 +82,8 @@ class QuadCore:
     def __init__(self, task: str | Task, n: int, *, vehicle="ae352", profile="nominal",
                  profile_overrides=None, control_hz: float = 50.0, substeps: int = 1,
                  integrator: str = "rk4", action_type: str = "normalized",
-                 random_start_time: bool | float = False, start_spread: float | None = None,
+                 random_start_time: bool | float = False, start_time_min: float = 0.0,
+                 start_spread: float | None = None,
                  start_ranges: dict | None = None, guided_start_fraction: float = 0.0,
                  action_history: int = 0, filtered_obs: bool = False,
                  privileged_obs: bool = False,
@@ -126,6 +128,13 @@ class QuadCore:
         else:
             raise TypeError(f"random_start_time must be True, False or a share in [0, 1], got "
                             f"{random_start_time!r}")
+        # random starts are drawn from [start_time_min, the reference's start span)
+        self.start_time_min = arguments.number("start_time_min", start_time_min, low=0.0)
+        if self.start_time_min > 0 and not (self.random_start_share > 0 and self.start_time_min
+                                            < task.reference.start_span):
+            raise ValueError(f"start_time_min [s] must be below the reference's start span "
+                             f"({task.reference.start_span:g} s) and needs random_start_time, got "
+                             f"{start_time_min!r} with random_start_time={random_start_time!r}")
         self.start_spread = (self.profile.start_spread if start_spread is None
                              else arguments.number("start_spread", start_spread, low=0.0,
                                                    high=MAX_START_SPREAD))
@@ -277,6 +286,7 @@ class QuadCore:
         sc[L.S_WIND] = prof.wind_mean_n
         sc[L.S_SUBSTEP_DT] = self.dt / substeps  # the substep h of motor_decay(p, h)
         sc[L.S_SPAN_STEPS] = span / self.dt  # start rows: floor(uniform draw * this)
+        sc[L.S_SPAN_LO] = self.start_time_min / self.dt if span > 0 else 0.0
         sc[L.S_GUIDED] = self.guided_start_fraction
         sc[L.S_RANDOM_SHARE] = self.random_start_share
         sc[L.S_AIRBORNE_ROW] = np.inf

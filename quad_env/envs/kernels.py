@@ -483,11 +483,12 @@ def _mismatch(x, start_consts, packed, pa):
 @inline
 def _reset_one(i, x, ref0, start_consts, packed, packed_all, state, episode, delay, lanes):
     """A new episode for vehicle i from the uniform draws x: start at reference row
-    floor(u / f S_SPAN_STEPS) for a draw u = x[DRAW_START] below the random share f
-    (S_RANDOM_SHARE), else row 0; start state, parameter mismatch, mean wind, a cleared
-    episode buffer. f = 1 gives floor(u S_SPAN_STEPS), bit for bit."""
+    floor(lo + u / f (S_SPAN_STEPS - lo)), lo = S_SPAN_LO, for a draw u = x[DRAW_START] below
+    the random share f (S_RANDOM_SHARE), else row 0; start state, parameter mismatch, mean
+    wind, a cleared episode buffer. f = 1, lo = 0 give floor(u S_SPAN_STEPS), bit for bit."""
     u, f = x[L.DRAW_START], start_consts[L.S_RANDOM_SHARE]
-    k = int(math.floor(u / f * start_consts[L.S_SPAN_STEPS])) if u < f else 0  # control grid
+    lo = start_consts[L.S_SPAN_LO]
+    k = int(math.floor(lo + u / f * (start_consts[L.S_SPAN_STEPS] - lo))) if u < f else 0
     s = state[i]
     air = _start_state(x, ref0[k], start_consts, s)
     for q in range(4):

@@ -133,8 +133,10 @@ REWARD_WEIGHTS = ("position_weight", "velocity_weight", "heading_weight", "alive
 # spreads are already scaled by the start_spread factor
 (S_POS_SPREAD, S_VEL_SPREAD, S_ATT_SPREAD, S_RATE_SPREAD, S_YAW_SPREAD, S_ON_GROUND,
  S_W_HOVER, S_AIRBORNE_H, S_RANDOMIZE, S_MASS, S_INERTIA, S_KT, S_KM, S_TAU,
- S_WIND, S_SUBSTEP_DT, S_SPAN_STEPS, S_GUIDED, S_RANDOM_SHARE, S_AIRBORNE_ROW) = range(20)
-S_DIM = 20  # S_SUBSTEP_DT: dt / substeps [s]; S_SPAN_STEPS: start rows span, in steps;
+ S_WIND, S_SUBSTEP_DT, S_SPAN_STEPS, S_GUIDED, S_RANDOM_SHARE, S_AIRBORNE_ROW,
+ S_SPAN_LO) = range(21)
+S_DIM = 21  # S_SUBSTEP_DT: dt / substeps [s]; S_SPAN_STEPS: start rows span, in steps;
+# S_SPAN_LO: the first row a random start may take, in steps;
 # S_GUIDED: the fraction of episodes that start on the reference, at rest, level;
 # S_RANDOM_SHARE: the fraction that starts at a random time (the others at t = 0);
 # S_AIRBORNE_ROW: an episode started at this reference row or later has taken off (the first

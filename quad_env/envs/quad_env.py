@@ -114,7 +114,9 @@ ENV_DOC = """
     yaw, +/-0.3 s rad/s body rates. `random_start_time=True` starts at a uniformly drawn time
     of the reference on the control grid (Maneuver: its 37 s; Circle: the lead-in and one lap):
     the training curriculum; a share f in [0, 1] instead starts that share of the episodes so
-    and the others at t = 0 (True is 1, False 0). (The reference is tabulated per control
+    and the others at t = 0 (True is 1, False 0); `start_time_min` t draws the random times
+    from [t, span) instead (a curriculum on the late phases; the t = 0 episodes cover the
+    early ones). (The reference is tabulated per control
     step; times are k dt.) A Maneuver episode started after the reference's takeoff (2.1 s)
     counts as having climbed, so its touchdown lands; an airborne start drawn below the ground
     starts as far above it.
@@ -151,6 +153,7 @@ ENV_DOC = """
     | action_type | "normalized" | or "rotor_speed" (rad/s) |
     | start_spread | profile's | scale of the random start offsets, 0 to 10 |
     | random_start_time | False | start at a random time of the reference (or that share of the episodes) |
+    | start_time_min | 0 | earliest random start time [s] (with random_start_time) |
     | start_ranges | None | start offset half-widths replacing the task's (Starting State) |
     | guided_start_fraction | 0 | share of episodes that start on the reference |
     | max_pos_err | None | terminate beyond this position error [m] |
@@ -179,7 +182,7 @@ ENV_DOC = """
       ground keeps its place and attitude (it had crept under uneven rotor commands: the
       Maneuver's pad only); `takeoff_weight`, `flare_weight` and `flare_height_weight`, off
       by default, and `info["reward_takeoff"]`, `info["reward_flare"]`,
-      `info["reward_flare_height"]`; the `sensor_entries` attribute;
+      `info["reward_flare_height"]`; the `sensor_entries` attribute; `start_time_min`;
       random start times: a Maneuver start after the takeoff has climbed (its touchdown lands;
       it had sat on the pad through the flare), and no airborne start is put on the ground.
     - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):

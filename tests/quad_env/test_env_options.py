@@ -227,6 +227,31 @@ def test_random_start_time_as_a_share_starts_the_rest_at_t0():
             gym.make(maneuver, random_start_time=bad)
 
 
+def test_start_time_min_draws_the_random_starts_from_the_late_phases_only():
+    """The random share starts in [start_time_min, span) on the control grid, the rest at
+    t = 0; 0 is the same env bit for bit; a value outside the span, or without random
+    starts, is refused naming it."""
+    maneuver, n = "quad_env/Maneuver-v1", 2000
+    _, a = rollout(maneuver, profile="perturbed", random_start_time=0.5)
+    _, b = rollout(maneuver, profile="perturbed", random_start_time=0.5, start_time_min=0.0)
+    for (oa, ra, *_), (ob, rb, *_) in zip(a, b, strict=True):
+        assert np.array_equal(oa, ob) and ra == rb
+    env, _ = rollout(maneuver, n=n, profile="perturbed", random_start_time=0.5,
+                     start_time_min=20.0)
+    core = env.unwrapped.core
+    t, span = core.t, core.task.reference.start_span
+    late = t[t > 0]
+    assert 0.45 < np.mean(t == 0) < 0.55
+    assert late.min() >= 20.0 and late.min() < 20.1 and late.max() > 0.98 * span
+    assert late.max() < span and np.allclose(late / core.dt, np.rint(late / core.dt))
+    assert abs(np.mean(late < 28.5) - 0.5) < 0.05  # uniform over [20, 37)
+    for kw in ({"random_start_time": 0.5, "start_time_min": span},
+               {"random_start_time": False, "start_time_min": 5.0},
+               {"random_start_time": 0.5, "start_time_min": -1.0}):
+        with pytest.raises(ValueError, match="start_time_min"):
+            gym.make(maneuver, **kw)
+
+
 def test_max_pos_err_ends_the_episode_as_a_crash_beyond_the_sphere():
     env = gym.make(HOVER, max_pos_err=0.3)
     env.reset(seed=0)
