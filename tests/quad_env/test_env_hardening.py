@@ -68,6 +68,7 @@ KEYWORDS = {
     "substeps": st.one_of(st.integers(-3, 6), st.floats(0, 4), st.just("2")),
     "start_spread": st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.just("x")),
     "random_start_time": st.one_of(st.booleans(), st.integers(0, 1), st.just("yes")),
+    "start_time_min": st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.just("x")),
     "integrator": st.sampled_from(["rk4", "report", "euler", "rk45", 3]),
     "action_type": st.sampled_from(["normalized", "rotor_speed", "torque", None]),
     "filtered_obs": st.one_of(st.booleans(), st.integers(0, 1), st.just("yes")),
