@@ -115,8 +115,7 @@ ENV_DOC = """
     of the reference on the control grid (Maneuver: its 37 s; Circle: the lead-in and one lap):
     the training curriculum; a share f in [0, 1] instead starts that share of the episodes so
     and the others at t = 0 (True is 1, False 0); `start_time_min` t draws the random times
-    from [t, span) instead (a curriculum on the late phases; the t = 0 episodes cover the
-    early ones). (The reference is tabulated per control
+    from [t, span) instead (practice on the late phases). (The reference is tabulated per control
     step; times are k dt.) A Maneuver episode started after the reference's takeoff (2.1 s)
     counts as having climbed, so its touchdown lands; an airborne start drawn below the ground
     starts as far above it.
