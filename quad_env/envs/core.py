@@ -286,7 +286,7 @@ class QuadCore:
         sc[L.S_WIND] = prof.wind_mean_n
         sc[L.S_SUBSTEP_DT] = self.dt / substeps  # the substep h of motor_decay(p, h)
         sc[L.S_SPAN_STEPS] = span / self.dt  # start rows: floor(uniform draw * this)
-        sc[L.S_SPAN_LO] = self.start_time_min / self.dt if span > 0 else 0.0
+        sc[L.S_SPAN_LO] = self.start_time_min / self.dt  # > 0 only with random starts
         sc[L.S_GUIDED] = self.guided_start_fraction
         sc[L.S_RANDOM_SHARE] = self.random_start_share
         sc[L.S_AIRBORNE_ROW] = np.inf
