@@ -32,7 +32,7 @@ from pathlib import Path
 
 import yaml
 
-from quad_env.files import replace_via, write_atomic
+from quad_env.files import replace_all_via, write_atomic
 
 MODEL, NORM, CONFIG, META = "model.zip", "vecnormalize.pkl", "config.yaml", "meta.json"
 REPLAY_BUFFER, EVALUATIONS, BEST, SCORE = ("replay_buffer.pkl", "evaluations.csv", "best",
@@ -111,17 +111,15 @@ def save_run_state(model, folder: Path, replay_buffer: bool = False) -> None:
     a temporary file renamed over the old one (an interrupt never leaves half a model); a
     write that fails raises `quad_env.files.WriteError` naming the file and the free space."""
     folder.mkdir(parents=True, exist_ok=True)
-    _save_renamed(model.save, folder / MODEL)
+    items = [(folder / MODEL, model.save)]
     venv = model.get_vec_normalize_env()
     if venv is not None:
-        _save_renamed(venv.save, folder / NORM)
+        items.append((folder / NORM, venv.save))
     if replay_buffer and hasattr(model, "save_replay_buffer"):
-        _save_renamed(model.save_replay_buffer, folder / REPLAY_BUFFER)
-
-
-def _save_renamed(save, path: Path) -> None:
+        items.append((folder / REPLAY_BUFFER, model.save_replay_buffer))
+    # the model renamed last: a kill between the renames never leaves it without its stats;
     # "tmp_model.zip", not "model.zip.tmp": SB3 appends ".zip" to a name without it
-    replace_via(path, save, path.with_name("tmp_" + path.name))
+    replace_all_via([(p, save, p.with_name("tmp_" + p.name)) for p, save in items])
 
 
 def read_best_score(run_dir: Path) -> tuple[float, float] | None:

@@ -44,11 +44,26 @@ def write_atomic(path: str | Path, data: str | bytes) -> None:
 def replace_via(path: Path, write, tmp: Path | None = None) -> None:
     """`write(tmp)` to a temporary file beside `path` (default `path.tmp`), then rename it over
     `path`; on failure the temporary file is removed and WriteError names `path`."""
-    tmp = tmp or path.with_name(path.name + ".tmp")
+    replace_all_via([(path, write, tmp)])
+
+
+def replace_all_via(items) -> None:
+    """`replace_via` for a set of files, items (path, write, tmp or None): every temporary
+    written in order, then renamed in reverse order, so that where the first path (a set's
+    marker: a model beside its statistics) stands, the others stand too; on failure no file of
+    the set is touched beyond what was renamed, the temporaries are removed and WriteError
+    names the path that failed."""
+    staged = []
     try:
-        write(tmp)
-        tmp.replace(path)
+        for path, write, tmp in items:
+            current, tmp = path, tmp or path.with_name(path.name + ".tmp")
+            staged.append((tmp, path))
+            write(tmp)
+        for tmp, path in reversed(staged):
+            current = path
+            tmp.replace(path)
     except OSError as exc:
-        tmp.unlink(missing_ok=True)
-        raise WriteError(exc.errno, f"could not write {path}: {exc.strerror or exc} "
-                                    f"({describe_free(path)})") from exc
+        for tmp, _ in staged:
+            tmp.unlink(missing_ok=True)
+        raise WriteError(exc.errno, f"could not write {current}: {exc.strerror or exc} "
+                                    f"({describe_free(current)})") from exc
