@@ -81,7 +81,7 @@ def _sbx_actor(model):
                      if np.allclose(out, f(probe), atol=1e-6)), None)
     if set(params) != set(names) or act_name is None:
         return None
-    sac = type(actor).__name__ == "SquashedGaussianActor"
+    sac = type(actor).__name__ in ("SquashedGaussianActor", "SlicedActor")
     keep = names[:-1] if sac else names  # SAC's last layer is the log-std
     dense = [(np.asarray(params[n]["kernel"], np.float32), np.asarray(params[n]["bias"],
                                                                       np.float32))
@@ -94,7 +94,8 @@ def _sbx_actor(model):
         layers.append(layer)
         if i < len(dense) - 1:
             layers.append(fn)
-    return _numpy_layers(model, layers, None, squash=True, rescale=True)
+    width = getattr(actor, "actor_obs_dim", None)  # `sbx_policies.SlicedActor`: its slice
+    return _numpy_layers(model, layers, width, squash=True, rescale=True)
 
 
 def _numpy_layers(model, layers, width, squash, rescale):

@@ -47,8 +47,10 @@ def build_policy(algo: str, block: dict, env) -> tuple:
     kwargs = build_policy_kwargs(block)
     if block["policy"] != "AsymmetricMlpPolicy":
         return block["policy"], kwargs
-    from agents.learned.policies import POLICIES
-
+    if cfg.backend_of(block) == "sbx":
+        from agents.learned.sbx_policies import POLICIES
+    else:
+        from agents.learned.policies import POLICIES
     if algo not in POLICIES:
         raise cfg.ConfigError(f"policy AsymmetricMlpPolicy is for {sorted(POLICIES)}, not "
                               f"{algo!r}")

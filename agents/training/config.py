@@ -218,9 +218,10 @@ def _check_backend(block: dict, algo: str, where: str) -> str:
         if algo == "td3" and isinstance(lr, str):  # sbx's TD3 keeps its first rate
             raise ConfigError(f"{where}: backend 'sbx' trains td3 at a constant learning_rate, "
                               f"got {lr!r}; a schedule needs backend 'sb3'")
-        if block.get("policy", "MlpPolicy") != "MlpPolicy":
-            raise ConfigError(f"{where}: backend 'sbx' takes policy MlpPolicy, got "
-                              f"{block.get('policy')!r}")
+        allowed = ("MlpPolicy", "AsymmetricMlpPolicy") if algo == "sac" else ("MlpPolicy",)
+        if block.get("policy", "MlpPolicy") not in allowed:
+            raise ConfigError(f"{where}: backend 'sbx' takes policy {' or '.join(allowed)} for "
+                              f"{algo}, got {block.get('policy')!r}")
     return backend
 
 

@@ -63,6 +63,38 @@ def test_the_numpy_actor_of_sbx_td3_is_its_deterministic_action(activation="relu
     np.testing.assert_allclose(numpy_actor(model)(x), want, atol=1e-5)
 
 
+@pytest.mark.extra("sbx")
+def test_sbx_sac_with_an_asymmetric_critic_acts_on_the_sensors_alone():
+    """The config's AsymmetricMlpPolicy on sbx: the critics see the privileged block, the actor
+    (and its numpy fast path) the leading entries only; a TD3 block is refused by name."""
+    from agents.learned.numpy_actor import numpy_actor
+    from agents.training.backends import algo_class
+    from agents.training.build import build_policy
+    from quad_env.envs.sb3 import SB3VecEnv
+
+    env = SB3VecEnv.make(HOVER, 2, privileged_obs=True)
+    dim = env.observation_space.shape[0] - env.get_attr("privileged_dim")[0]
+    block = cfg.validate({"policy": "AsymmetricMlpPolicy", "backend": "sbx", "n_envs": 2,
+                          "n_timesteps": 10, "policy_kwargs": {"net_arch": [16, 8]}},
+                         "sac", HOVER, "t")
+    policy, kwargs = build_policy("sac", block, env)
+    assert kwargs["actor_obs_dim"] == dim == 30
+    model = algo_class("sac", "sbx")(policy, env, seed=1, policy_kwargs=kwargs)
+    x = np.random.default_rng(0).normal(size=(9, env.observation_space.shape[0]))
+    x = x.astype(np.float32) * 2
+    want, _ = model.predict(x, deterministic=True)
+    np.testing.assert_allclose(numpy_actor(model)(x), want, atol=1e-5)
+    other = x.copy()
+    other[:, dim:] += 1.0
+    np.testing.assert_array_equal(model.predict(other, deterministic=True)[0], want)
+    moved = x.copy()
+    moved[:, 0] += 1.0  # a sensor entry does move it
+    assert not np.allclose(model.predict(moved, deterministic=True)[0], want)
+    q = model.policy.qf.apply(model.policy.qf_state.params, other[:1], want[:1])
+    assert not np.allclose(q, model.policy.qf.apply(model.policy.qf_state.params, x[:1],
+                                                    want[:1]))  # the critics see it all
+
+
 def test_a_shipped_sbx_policy_without_the_extra_names_it(monkeypatch):
     import quad_env.extras as extras
     from agents.learned.agent import AgentLoadError
