@@ -31,7 +31,7 @@ RESET_BLOCK = 16  # reset draws (layout.DRAW_*) in blocks of this many resets pe
 MAX_START_SPREAD = 10.0  # start offsets up to 10x the task's (tilts of +/-100 deg)
 MAX_ACTION_HISTORY = 256
 # keyword arguments that change what a policy observes (an evaluation must pass them too) ...
-OBSERVATION_OPTIONS = ("action_history", "filtered_obs", "privileged_obs")
+OBSERVATION_OPTIONS = ("action_history", "progress_obs", "filtered_obs", "privileged_obs")
 # ... and those that only shape training episodes: their starts, ends and reward
 TRAINING_OPTIONS = ("start_spread", "random_start_time", "start_time_min", "start_ranges",
                     "guided_start_fraction",
@@ -86,7 +86,7 @@ class QuadCore:
                  start_spread: float | None = None,
                  start_ranges: dict | None = None, guided_start_fraction: float = 0.0,
                  action_history: int = 0, filtered_obs: bool = False,
-                 privileged_obs: bool = False,
+                 privileged_obs: bool = False, progress_obs: bool = False,
                  max_pos_err: float | None = None, max_yaw_err_deg: float | None = None,
                  position_weight: float = DEFAULT_WEIGHTS["position_weight"],
                  velocity_weight: float = DEFAULT_WEIGHTS["velocity_weight"],
@@ -145,6 +145,10 @@ class QuadCore:
                                                high=MAX_ACTION_HISTORY, integer=True)
         self.filtered_obs = arguments.flag("filtered_obs", filtered_obs)
         self.privileged_obs = arguments.flag("privileged_obs", privileged_obs)
+        self.progress_obs = arguments.flag("progress_obs", progress_obs)
+        if self.progress_obs and not task.phase_obs:
+            raise ValueError(f"progress_obs=True needs a task with phases (Maneuver), got "
+                             f"{type(task).__name__}")
         self.max_pos_err = (None if max_pos_err is None else arguments.number(
             "max_pos_err", max_pos_err, low=0.0, low_open=True))
         self.max_yaw_err_deg = (None if max_yaw_err_deg is None else arguments.number(
@@ -172,8 +176,8 @@ class QuadCore:
         self.num_threads = threads.resolve_threads(num_threads)
         # threads of the compiled step (`quad_env.threads`); small batches run on one
         self._threads = self.num_threads if n >= dynamics.PARALLEL_MIN_VEHICLES else 1
-        ends = task.reference.sample(getattr(task.reference, "starts", np.zeros(1)))
-        self._ends = self._rows(ends)
+        starts = getattr(task.reference, "starts", np.zeros(1))
+        self._ends = self._rows(task.reference.sample(starts), self._progress(starts))
         # No vehicle's reference index exceeds this (start rows are below the span).
         self._k_hi = int(np.ceil(self.start_consts[L.S_SPAN_STEPS]))
         self._tabulate(int(np.ceil((span + 2 * task.duration_s) / self.dt)) + 1)  # covers them
@@ -259,8 +263,10 @@ class QuadCore:
         ec[L.E_MAX_YAW_ERR] = np.deg2rad(self.max_yaw_err_deg or 0.0)
         ec[L.E_ACT_HIST] = self.action_history
         filtered_dim = L.FILTERED_DIM if self.filtered_obs else 0
-        ec[L.E_OBS_ACT_HIST] = (self.obs_dim - self.privileged_dim - filtered_dim
-                                - 4 * self.action_history)
+        ec[L.E_PROGRESS] = self.progress_obs
+        ec[L.E_OBS_PROGRESS] = (self.obs_dim - self.privileged_dim - filtered_dim
+                                - self.progress_obs)
+        ec[L.E_OBS_ACT_HIST] = ec[L.E_OBS_PROGRESS] - 4 * self.action_history
         ec[L.E_FILTERED] = self.filtered_obs
         ec[L.E_OBS_FILTERED] = self.obs_dim - self.privileged_dim - filtered_dim
         if self.filtered_obs:
@@ -355,8 +361,9 @@ class QuadCore:
 
     # ---- reference tables --------------------------------------------------------------------
     @staticmethod
-    def _rows(ref) -> np.ndarray:
+    def _rows(ref, progress) -> np.ndarray:
         out = np.empty((len(ref.yaw), L.REF_DIM))
+        out[:, L.REF_PROGRESS] = progress
         out[:, L.REF_POS:L.REF_POS + 3], out[:, L.REF_VEL:L.REF_VEL + 3] = ref.pos, ref.vel
         out[:, L.REF_YAW], out[:, L.REF_PHASE] = ref.yaw, ref.phase
         out[:, L.REF_COS], out[:, L.REF_SIN] = np.cos(ref.yaw), np.sin(ref.yaw)
@@ -368,7 +375,13 @@ class QuadCore:
         hs = (0.0, *self.task.preview_s)
         self._held_args = None  # holds the old table
         self.ref = np.ascontiguousarray(
-            np.stack([self._rows(self.task.reference.sample(t + h)) for h in hs]))
+            np.stack([self._rows(self.task.reference.sample(t + h), self._progress(t + h))
+                      for h in hs]))
+
+    def _progress(self, t: np.ndarray) -> np.ndarray:
+        """The phase's elapsed share at times t (zero for a reference without phases)."""
+        ref = self.task.reference
+        return ref.progress(t) if hasattr(ref, "progress") else np.zeros_like(t)
 
     def _ensure_table(self, k: int) -> None:
         if k >= self.ref.shape[1]:
@@ -420,12 +433,13 @@ class QuadCore:
     # ---- spaces ------------------------------------------------------------------------------
     def obs_low(self) -> np.ndarray:
         """Lower bounds of the observation (the upper bounds are their negatives)."""
-        return obs_low(self.task, self.action_history, self.privileged_obs, self.filtered_obs)
+        return obs_low(self.task, self.action_history, self.privileged_obs, self.filtered_obs,
+                       self.progress_obs)
 
     def sensor_entries(self) -> np.ndarray:
         """Which observation entries this step's sensor noise enters (bool)."""
         return sensor_entries(self.task, self.action_history, self.privileged_obs,
-                              self.filtered_obs)
+                              self.filtered_obs, self.progress_obs)
 
     def action_bounds(self) -> tuple[float, float]:
         return (-1.0, 1.0) if self.action_type == "normalized" else (0.0, self.w_max)

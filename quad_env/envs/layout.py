@@ -81,7 +81,8 @@ FILTERED_DIM = 9
 
 # ---- reference tables (1 + previews, K, REF_DIM): row k = the reference at t = k dt (+ h)
 REF_POS, REF_VEL, REF_YAW, REF_PHASE, REF_COS, REF_SIN = 0, 3, 6, 7, 8, 9  # cos, sin of the yaw
-REF_DIM = 10
+REF_PROGRESS = 10  # the elapsed share of the current phase, 0 to 1 (1 after the reference)
+REF_DIM = 11
 
 # ---- info: three key-major arrays per step, one per value type (each key one contiguous row
 # of N values): floats (INFO_DIM, N) float64, counts (COUNT_DIM, N) int64, flags (FLAG_DIM, N)
@@ -116,7 +117,8 @@ E_WEIGHTS = 22  # 22:32 the reward weights, in REWARD_WEIGHTS order
  E_R_MAX, E_HEAD_COSINE, E_MAX_YAW_ERR, E_FILTERED, E_OBS_FILTERED, E_FILT_KT_M,
  E_GRAVITY) = range(32, 44)
 E_FILT_GAIN = 44  # 44:50 the filter's steady gain (3, 2), row-major
-E_DIM = 50  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
+E_PROGRESS, E_OBS_PROGRESS = 50, 51  # 1 with the phase's progress observed; where it is
+E_DIM = 52  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
 # actions in the history, E_OBS_ACT_HIST and E_OBS_PRIVILEGED where they start in the
 # observation; E_R_MAX: the best step reward (the landing bonus pays it per step);
 # E_HEAD_COSINE: 1 for v0's broad heading term (1 + cos e) / 2, 0 for v1's 1 - |e| / pi;

@@ -20,7 +20,8 @@ POS_ERR_MAX, VEL_MAX, RATE_MAX = 10.0, 20.0, 40.0
 FORCE_MAX = 10.0  # bound of the privileged disturbance force [N]
 
 
-def _parts(task, action_history: int, privileged: bool, filtered: bool) -> list:
+def _parts(task, action_history: int, privileged: bool, filtered: bool,
+           progress: bool = False) -> list:
     """The observation's parts in order: (lower bounds, whether this step's sensor noise
     enters them: raw and filtered position, velocity and rate terms; not the attitude, the
     rotors, the yaw terms, the phase, the actions or the moving average, whose noise is a
@@ -36,6 +37,8 @@ def _parts(task, action_history: int, privileged: bool, filtered: bool) -> list:
         parts += [(np.ones(task.n_phases), False), (np.full(3, POS_ERR_MAX), True),
                   (np.ones(2), False)]
     parts.append((np.ones(4 * action_history), False))
+    if progress:
+        parts.append((np.ones(1), False))
     if filtered:
         parts += [(np.full(3, POS_ERR_MAX), True), (np.full(3, VEL_MAX), True),
                   (np.full(3, estimate.D_MAX), True)]
@@ -47,19 +50,19 @@ def _parts(task, action_history: int, privileged: bool, filtered: bool) -> list:
 
 
 def obs_low(task, action_history: int = 0, privileged: bool = False,
-            filtered: bool = False) -> np.ndarray:
+            filtered: bool = False, progress: bool = False) -> np.ndarray:
     """Lower bounds of `task`'s observation (the upper bounds are their negatives), float32,
-    with the options at its end: `action_history` actions, the filtered block, the privileged
-    block."""
-    parts = _parts(task, action_history, privileged, filtered)
+    with the options at its end: `action_history` actions, the phase's progress, the filtered
+    block, the privileged block."""
+    parts = _parts(task, action_history, privileged, filtered, progress)
     return -np.concatenate([b for b, _ in parts]).astype(np.float32)
 
 
 def sensor_entries(task, action_history: int = 0, privileged: bool = False,
-                   filtered: bool = False) -> np.ndarray:
+                   filtered: bool = False, progress: bool = False) -> np.ndarray:
     """Which entries of `task`'s observation this step's sensor noise enters (bool; see
     `_parts`), whatever the profile's noise levels."""
-    parts = _parts(task, action_history, privileged, filtered)
+    parts = _parts(task, action_history, privileged, filtered, progress)
     return np.concatenate([np.full(len(b), noisy) for b, noisy in parts]).astype(bool)
 
 
@@ -152,6 +155,8 @@ def observe(i, s, w, rot, heading, k, e_pos, e_vel, yaw_err, phase, noise, q, ep
         j, h0 = int(env_consts[L.E_OBS_ACT_HIST]), L.EP_ACT_HIST
         for r in range(4 * nh):
             obs[i, j + r] = episode[i, h0 + r]
+    if env_consts[L.E_PROGRESS] > 0:
+        obs[i, int(env_consts[L.E_OBS_PROGRESS])] = ref[0, k][L.REF_PROGRESS]
     if env_consts[L.E_FILTERED] > 0:
         estimate.update(i, (px, py, pz, vx, vy, vz), rot, w, episode, env_consts)
         _filtered(i, ref[0, k], episode, obs_lo, obs, int(env_consts[L.E_OBS_FILTERED]))

@@ -53,6 +53,7 @@ ENV_DOC = """
     | option | values | observation |
     |---|---|---|
     | `action_history=k` | 4 k | the last k actions as applied (clipped to [-1, 1]; `rotor_speed` actions as their normalized deviation from hover), newest first; zeros (hover) at a reset |
+    | `progress_obs=True` | 1 | Maneuver: the elapsed share of the reference's current phase, 0 at its start to 1 at its end (1 after the reference's end): when a stop ends and when the flare reaches the ground, which the errors alone show only to a millimetre |
     | `filtered_obs=True` | 9 | a Kalman estimate from what the policy observes: position error [m], velocity error [m/s] (3 each, world), the disturbance acceleration [m/s^2] (3, world, within +/-5); see Filtered observation |
     | `privileged_obs=True` | 19 | for critics only (asymmetric actor-critic): noise-free position error [m], velocity error [m/s] and body rates [rad/s] (3 each), the disturbance force, wind plus gust, world [N] (3), the episode's relative parameter mismatch (mass, Ixx, Iyy, Izz, k_t, k_m, motor tau) |
 
@@ -158,6 +159,7 @@ ENV_DOC = """
     | max_pos_err | None | terminate beyond this position error [m] |
     | max_yaw_err_deg | None | terminate beyond this heading error [deg], (0, 180] |
     | action_history | 0 | append the last k actions to the observation |
+    | progress_obs | False | append the phase's progress (Maneuver) |
     | filtered_obs | False | append the filtered block (a state estimate) |
     | privileged_obs | False | append the privileged block (for critics) |
     | position_weight ... flare_height_weight | see Rewards | the reward's weights |
@@ -182,7 +184,7 @@ ENV_DOC = """
       Maneuver's pad only); `takeoff_weight`, `flare_weight` and `flare_height_weight`, off
       by default, and `info["reward_takeoff"]`, `info["reward_flare"]`,
       `info["reward_flare_height"]`; the `sensor_entries` attribute; `start_time_min`;
-      random start times: a Maneuver start after the takeoff has climbed (its touchdown lands;
+      `progress_obs`; random start times: a Maneuver start after the takeoff has climbed (its touchdown lands;
       it had sat on the pad through the flare), and no airborne start is put on the ground.
     - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):
       - the Maneuver's landing bonus counts from the reference's touchdown and fades out for

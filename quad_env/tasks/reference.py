@@ -187,6 +187,13 @@ class PiecewisePolynomial(Reference):
     def phase_of(self, t):
         return np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, len(self.segments) - 1)
 
+    def progress(self, t) -> np.ndarray:
+        """The elapsed share of the phase at time t [s], 0 at its start to 1 at its end (1 after
+        the last one)."""
+        t = np.atleast_1d(np.asarray(t, dtype=np.float64))
+        k = self.phase_of(t)
+        return np.clip((t - self.starts[k]) / (self.starts[k + 1] - self.starts[k]), 0.0, 1.0)
+
     def sample(self, t):
         t = np.atleast_1d(np.asarray(t, dtype=np.float64))
         k = self.phase_of(t)

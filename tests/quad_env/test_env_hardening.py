@@ -72,6 +72,7 @@ KEYWORDS = {
     "integrator": st.sampled_from(["rk4", "report", "euler", "rk45", 3]),
     "action_type": st.sampled_from(["normalized", "rotor_speed", "torque", None]),
     "filtered_obs": st.one_of(st.booleans(), st.integers(0, 1), st.just("yes")),
+    "progress_obs": st.one_of(st.booleans(), st.integers(0, 1), st.just("yes")),
 }
 
 

@@ -1,4 +1,5 @@
-"""The env's training options: action history, the filtered and privileged blocks, start
+"""The env's training options: action history, the phase's progress, the filtered and
+privileged blocks, start
 ranges and guided starts, the termination sphere and heading bound, reward weights (and changing them), each against what its
 docstring states; every option off is the default env, bit for bit."""
 
@@ -37,7 +38,7 @@ def rollout(env_id, steps=60, seed=3, n=None, **kwargs):
 def test_every_option_at_its_default_is_the_default_env():
     _, a = rollout(HOVER, profile="perturbed")
     _, b = rollout(HOVER, profile="perturbed", action_history=0, privileged_obs=False,
-                   filtered_obs=False,
+                   filtered_obs=False, progress_obs=False,
                    max_pos_err=None, max_yaw_err_deg=None, guided_start_fraction=0.0,
                    start_ranges={},
                    **DEFAULT_WEIGHTS)
@@ -156,6 +157,40 @@ def test_filtered_block_follows_a_noise_free_observation_and_stays_above_the_gro
         assert np.all(obs[:, -L.FILTERED_DIM + 2] > -0.01)  # height error, 1 m noise-free 0
         assert np.all(np.abs(obs[:, -L.FILTERED_DIM + 5]) < 0.01)  # vertical speed [m/s]
         assert np.all(np.abs(obs[:, -L.FILTERED_DIM + 6:]) <= estimate.D_MAX)
+
+
+def test_progress_obs_is_the_elapsed_share_of_the_phase_and_changes_nothing_else():
+    """Maneuver vehicles started at random times: the one added value (after the action history,
+    before the filtered block) is the reference's elapsed share of the current phase at each
+    vehicle's time, 1 past the reference's end; everything else is the env without it; refused
+    by a task without phases, naming it."""
+    kw = dict(num_envs=8, vectorization_mode="vector_entry_point", random_start_time=True,
+              profile="perturbed", action_history=1, filtered_obs=True)
+    env = gym.make_vec("quad_env/Maneuver-v1", progress_obs=True, **kw)
+    plain = gym.make_vec("quad_env/Maneuver-v1", **kw)
+    core = env.unwrapped.core
+    ref = core.task.reference
+    j = 62 + 4  # the base observation and one action
+    assert env.single_observation_space.shape == (plain.single_observation_space.shape[0] + 1,)
+    assert not env.unwrapped.sensor_entries[j]
+    o, _ = env.reset(seed=5)
+    p, _ = plain.reset(seed=5)
+    rng = np.random.default_rng(0)
+    seen = set()
+    for _ in range(150):
+        np.testing.assert_array_equal(np.delete(o, j, axis=1), p)
+        t = core.t
+        np.testing.assert_allclose(o[:, j], ref.progress(t), atol=1e-6)
+        assert np.all((0.0 <= o[:, j]) & (o[:, j] <= 1.0))
+        seen.update(ref.phase_of(t).tolist())
+        a = (0.05 * rng.standard_normal((8, 4))).astype(np.float32)
+        o, *_ = env.step(a)
+        p, *_ = plain.step(a)
+    assert len(seen) >= 5  # the vehicles' times cover several phases
+    np.testing.assert_allclose(ref.progress([0.0, 0.5, 37.0, 50.0]), [0.0, 0.5, 1.0, 1.0])
+    assert ref.progress(27.0 + 2.5)[0] == pytest.approx(0.25)  # 2.5 s into the 10 s flare
+    with pytest.raises(ValueError, match="progress_obs"):
+        gym.make(HOVER, progress_obs=True)
 
 
 @pytest.mark.parametrize("env_id", ["quad_env/Circle-v1", "quad_env/Maneuver-v1"])
