@@ -53,7 +53,7 @@ ENV_DOC = """
     | option | values | observation |
     |---|---|---|
     | `action_history=k` | 4 k | the last k actions as applied (clipped to [-1, 1]; `rotor_speed` actions as their normalized deviation from hover), newest first; zeros (hover) at a reset |
-    | `progress_obs=True` | 1 | Maneuver: the elapsed share of the reference's current phase, 0 at its start to 1 at its end (1 after the reference's end): when a stop ends and when the flare reaches the ground, which the errors alone show only to a millimetre |
+    | `progress_obs=True` | 1 | Maneuver: the elapsed share of the reference's current phase, 0 at its start to 1 at its end (1 after the reference's end): when a hold or stop ends, which the errors do not show, and how far the flare is, which they show only to a millimetre |
     | `filtered_obs=True` | 9 | a Kalman estimate from what the policy observes: position error [m], velocity error [m/s] (3 each, world), the disturbance acceleration [m/s^2] (3, world, within +/-5); see Filtered observation |
     | `privileged_obs=True` | 19 | for critics only (asymmetric actor-critic): noise-free position error [m], velocity error [m/s] and body rates [rad/s] (3 each), the disturbance force, wind plus gust, world [N] (3), the episode's relative parameter mismatch (mass, Ixx, Iyy, Izz, k_t, k_m, motor tau) |
 
