@@ -81,7 +81,9 @@ def _sbx_actor(model):
                      if np.allclose(out, f(probe), atol=1e-6)), None)
     if set(params) != set(names) or act_name is None:
         return None
-    sac = type(actor).__name__ in ("SquashedGaussianActor", "SlicedActor")
+    from sbx.common.policies import SquashedGaussianActor
+
+    sac = isinstance(actor, SquashedGaussianActor)  # (and `sbx_policies.SlicedActor`)
     keep = names[:-1] if sac else names  # SAC's last layer is the log-std
     dense = [(np.asarray(params[n]["kernel"], np.float32), np.asarray(params[n]["bias"],
                                                                       np.float32))

@@ -177,7 +177,7 @@ class QuadCore:
         # threads of the compiled step (`quad_env.threads`); small batches run on one
         self._threads = self.num_threads if n >= dynamics.PARALLEL_MIN_VEHICLES else 1
         starts = getattr(task.reference, "starts", np.zeros(1))
-        self._ends = self._rows(task.reference.sample(starts), self._progress(starts))
+        self._ends = self._rows(task.reference.sample(starts), task.reference.progress(starts))
         # No vehicle's reference index exceeds this (start rows are below the span).
         self._k_hi = int(np.ceil(self.start_consts[L.S_SPAN_STEPS]))
         self._tabulate(int(np.ceil((span + 2 * task.duration_s) / self.dt)) + 1)  # covers them
@@ -375,13 +375,8 @@ class QuadCore:
         hs = (0.0, *self.task.preview_s)
         self._held_args = None  # holds the old table
         self.ref = np.ascontiguousarray(
-            np.stack([self._rows(self.task.reference.sample(t + h), self._progress(t + h))
-                      for h in hs]))
-
-    def _progress(self, t: np.ndarray) -> np.ndarray:
-        """The phase's elapsed share at times t (zero for a reference without phases)."""
-        ref = self.task.reference
-        return ref.progress(t) if hasattr(ref, "progress") else np.zeros_like(t)
+            np.stack([self._rows(self.task.reference.sample(t + h),
+                                 self.task.reference.progress(t + h)) for h in hs]))
 
     def _ensure_table(self, k: int) -> None:
         if k >= self.ref.shape[1]:

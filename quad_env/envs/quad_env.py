@@ -184,8 +184,9 @@ ENV_DOC = """
       Maneuver's pad only); `takeoff_weight`, `flare_weight` and `flare_height_weight`, off
       by default, and `info["reward_takeoff"]`, `info["reward_flare"]`,
       `info["reward_flare_height"]`; the `sensor_entries` attribute; `start_time_min`;
-      `progress_obs`; random start times: a Maneuver start after the takeoff has climbed (its touchdown lands;
-      it had sat on the pad through the flare), and no airborne start is put on the ground.
+      `progress_obs`; random start times: a Maneuver start after the takeoff has climbed (its
+      touchdown lands; it had sat on the pad through the flare), and no airborne start is put
+      on the ground.
     - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):
       - the Maneuver's landing bonus counts from the reference's touchdown and fades out for
         earlier touchdowns; its quality is exp(-max(v_td - v_ok, 0) / v_max) exp(-d_pad / 0.2)

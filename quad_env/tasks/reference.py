@@ -45,6 +45,10 @@ class Reference:
     def sample(self, t: np.ndarray) -> RefSample:
         raise NotImplementedError
 
+    def progress(self, t) -> np.ndarray:
+        """The elapsed share of the phase at times t [s]: zero for a reference of one phase."""
+        return np.zeros_like(np.atleast_1d(np.asarray(t, dtype=np.float64)))
+
 
 class SetPoint(Reference):
     """A constant position and yaw."""

@@ -66,7 +66,7 @@ def test_the_numpy_actor_of_sbx_td3_is_its_deterministic_action(activation="relu
 @pytest.mark.extra("sbx")
 def test_sbx_sac_with_an_asymmetric_critic_acts_on_the_sensors_alone():
     """The config's AsymmetricMlpPolicy on sbx: the critics see the privileged block, the actor
-    (and its numpy fast path) the leading entries only; a TD3 block is refused by name."""
+    (and its numpy fast path) the leading entries only."""
     from agents.learned.numpy_actor import numpy_actor
     from agents.training.backends import algo_class
     from agents.training.build import build_policy

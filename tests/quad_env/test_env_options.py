@@ -1,7 +1,7 @@
 """The env's training options: action history, the phase's progress, the filtered and
-privileged blocks, start
-ranges and guided starts, the termination sphere and heading bound, reward weights (and changing them), each against what its
-docstring states; every option off is the default env, bit for bit."""
+privileged blocks, start ranges and guided starts, the termination sphere and heading bound,
+reward weights (and changing them), each against what its docstring states; every option off
+is the default env, bit for bit."""
 
 import gymnasium as gym
 import numpy as np
