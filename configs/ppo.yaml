@@ -56,32 +56,24 @@ quad_env/Circle-v1:
 
 quad_env/Maneuver-v1:
   <<: *base
-  # 2.5 M steps and a warm start of 1 M samples x 20 epochs took 27.6 min; the best evaluation
-  # of that run came at 1.875 M steps, most of the time went to the warm start's regression
-  # 1 M steps (seed 0): 61 % perturbed on the benchmark's 100 episodes (feedback: 68 %); the
-  # 2.5 M-step run of 2026-12-17 was best at 1.875 M
-  n_timesteps: !!float 2e6
-  # fine-tuning the warm start gently: with 16 frames, 1e-4 fell from 69 % to 50 % perturbed
-  # (16 episodes) by 1.25 M steps and stayed there; 3e-5 held 59 to 78 % (32 episodes), best at
-  # 1.875 M. (With 8 frames and the 4 mm/s flare, 3e-4 lost the warm start within 2.5 M.)
-  learning_rate: !!float 3e-5
-  max_episode_steps: 2000  # 40 s: an episode from t = 0 reaches the 37 s touchdown
-  # memory (agents/learned/history.py): the last 16 observations (320 ms). The touchdown bound
-  # (1 cm/s) is the size of the velocity noise; averaging is what a filter does. Warm start
-  # alone, 100 perturbed episodes (seeds 0-99): 67 % with 16 frames; with 8, PPO's best was 65 %
-  frame_stack: 16
-  policy_kwargs:
-    net_arch: {pi: [64, 64], vf: [128, 128]}
-    activation_fn: tanh
-    log_std_init: -3.0    # around a warm-started mean, less noise than from scratch
-  # PPO from scratch: 0 % success in three runs of 25-30 M steps (takeoff and landing are rare
-  # events); so the policy first imitates the feedback baseline (agents/training/pretrain.py)
-  pretrain: {agent: feedback, timesteps: !!float 5e5, epochs: 10, action_noise: 0.03}
-  # from the ground at t = 0, as evaluated: the warm start knows these states (measured: with
-  # random start times and updating normalisation statistics PPO lost the warm start, RMSE
-  # 2 m after 2.5 M steps; with t = 0 starts and frozen statistics, 0.05 m)
-  env_kwargs: {profile: perturbed, random_start_time: false}
-  # 50 episodes per profile: the evaluation picks best/, and fewer leave it to luck (a
-  # checkpoint at 66 % on 32 episodes scored 52 % on 50 others; 78 % on 32, 61 % on 100)
-  eval: {freq: 250000, n_episodes: 50, profiles: [nominal, perturbed]}
-  checkpoint_freq: 250000
+  # from scratch: no warm start, no demonstrations, nothing of the baseline. Half the 20 s
+  # episodes start at t = 0 on the pad, the rest at random times of the 37 s reference (half
+  # of those on it), ended 1 m off; the pad's takeoff slope, heading weight 1, the flare term
+  # and the filtered estimate as in the SAC recipe. What made it land: the landing window (a
+  # soft touchdown anywhere in the flare's last 10 s earns the full bonus; without it PPO held
+  # 3 cm above the pad to the episode's end), a quality 8x as sharp in the touchdown speed
+  # (at 1 it touched down at 1.7 cm/s as soon as the window opened) and a discount of 0.995
+  # (0.99: 73 % perturbed against 83 %, more episodes never touched down); the learning rate
+  # decays (at a constant 1e-3 the evaluations swung between 0 % and 100 %). The warm start
+  # this block had: configs/experiments/ppo_maneuver_warm_start.yaml
+  n_timesteps: !!float 1e7
+  learning_rate: lin_1e-3
+  gamma: 0.995
+  max_episode_steps: 1000  # evaluated over the full 60 s from t = 0
+  env_kwargs: {profile: perturbed, random_start_time: 0.5, max_pos_err: 1.0,
+               guided_start_fraction: 0.5, takeoff_weight: 3.0, heading_weight: 1.0,
+               flare_weight: 1.0, filtered_obs: true, landing_window_s: 10.0,
+               landing_sharpness: 8.0}
+  # 50 episodes per profile: the evaluation picks best/, and fewer leave it to luck
+  eval: {freq: 1000000, n_episodes: 50, profiles: [nominal, perturbed]}
+  checkpoint_freq: 1000000

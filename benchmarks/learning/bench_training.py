@@ -46,7 +46,7 @@ FEEDBACK = "feedback"  # a bound: at least the feedback baseline's rate on the s
 # (the off-policy issue's: SAC and TD3 from scratch, Hover in 3 min, SAC Circle in 15; the
 # Maneuver from scratch: 30 min, every nominal episode, the baseline's perturbed rate)
 TARGETS = {("ppo", "Hover"): (0.75, 0.95, 0.95), ("ppo", "Circle"): (4, 0.95, 0.95),
-           ("ppo", "Maneuver"): (20, 0.90, FEEDBACK), ("sac", "Hover"): (3, 0.95, 0.95),
+           ("ppo", "Maneuver"): (30, 1.0, FEEDBACK), ("sac", "Hover"): (3, 0.95, 0.95),
            ("sac", "Circle"): (15, 0.95, 0.95), ("sac", "Maneuver"): (30, 1.0, FEEDBACK),
            ("td3", "Hover"): (3, 0.95, 0.95)}
 

@@ -1,5 +1,5 @@
-# PPO Maneuver without demonstrations: the best recipe found, for the question "can RL learn
-# this from scratch here?" (docs/training.md has what it reached in 60 min). A curriculum over
+# PPO Maneuver without demonstrations, the attempt of 2026-12-18 (0 % to 27 M steps; the
+# recipe in configs/ppo.yaml learns it from scratch since 2026-12-24). A curriculum over
 # start times: each 15 s episode starts at a random time of the 37 s reference (on the ground,
 # in the air, on the descent), so landings are practised from the first update, not only after
 # a learner has found the takeoff and both legs. No memory (16 frames run 5x slower).

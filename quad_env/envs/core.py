@@ -34,7 +34,7 @@ MAX_ACTION_HISTORY = 256
 OBSERVATION_OPTIONS = ("action_history", "progress_obs", "filtered_obs", "privileged_obs")
 # ... and those that only shape training episodes: their starts, ends and reward
 TRAINING_OPTIONS = ("start_spread", "random_start_time", "start_time_min", "start_ranges",
-                    "guided_start_fraction",
+                    "guided_start_fraction", "landing_window_s", "landing_sharpness",
                     "max_pos_err", "max_yaw_err_deg", "heading_reward", *L.REWARD_WEIGHTS)
 # start_ranges keys -> (the task's attribute it replaces, the factor into SI, the largest value)
 START_RANGES = {"pos_m": ("start_pos_spread", 1.0, 5.0),
@@ -98,7 +98,8 @@ class QuadCore:
                  takeoff_weight: float = DEFAULT_WEIGHTS["takeoff_weight"],
                  flare_weight: float = DEFAULT_WEIGHTS["flare_weight"],
                  flare_height_weight: float = DEFAULT_WEIGHTS["flare_height_weight"],
-                 heading_reward: str = HEADING_REWARDS[0],
+                 heading_reward: str = HEADING_REWARDS[0], landing_window_s: float = 0.0,
+                 landing_sharpness: float = 1.0,
                  num_threads: int | None = None):
         if isinstance(task, str):
             if task not in TASKS:
@@ -162,6 +163,8 @@ class QuadCore:
             raise ValueError(f"heading_reward must be one of {list(HEADING_REWARDS)}, got "
                              f"{heading_reward!r}")
         self.heading_reward = heading_reward
+        self.landing_window_s, self.landing_sharpness = self._check_landing(landing_window_s,
+                                                                            landing_sharpness)
         span = task.reference.start_span if self.random_start_share > 0 else 0.0
         self._check_fits(span, control_hz, profile)
         self.w_hover = self.params.hover_rotor_speed
@@ -239,6 +242,26 @@ class QuadCore:
                         + 3 * (self.obs_low().size + L.INFO_DIM + L.COUNT_DIM + L.FLAG_DIM))
                  + n * 2000 / 8))  # a Generator per vehicle
 
+    def _check_landing(self, window, sharpness) -> tuple[float, float]:
+        """`landing_window_s` in [0, the reference's flare] [s] and `landing_sharpness` > 0,
+        other than their defaults (0, 1) for a task that lands only."""
+        window = arguments.number("landing_window_s", window, low=0.0)
+        sharpness = arguments.number("landing_sharpness", sharpness, low=0.0, low_open=True)
+        names = getattr(self.task.reference, "phase_names", ())
+        if "flare" not in names:
+            for name, v, default in (("landing_window_s", window, 0.0),
+                                     ("landing_sharpness", sharpness, 1.0)):
+                if v != default:
+                    raise ValueError(f"{name} needs a task that lands (Maneuver), got {v!r} "
+                                     f"for {type(self.task).__name__}")
+            return window, sharpness
+        starts = self.task.reference.starts
+        flare = float(starts[-1] - starts[names.index("flare")])
+        if window > flare:
+            raise ValueError(f"landing_window_s [s] must be at most the reference's flare "
+                             f"({flare:g} s before its touchdown), got {window!r}")
+        return window, sharpness
+
     def _env_constants(self, substeps: int, integ: int) -> np.ndarray:
         """The env constants (`layout.E_*`): time step, dynamics, action map, perturbations."""
         prof, task = self.profile, self.task
@@ -264,6 +287,8 @@ class QuadCore:
         ec[L.E_ACT_HIST] = self.action_history
         filtered_dim = L.FILTERED_DIM if self.filtered_obs else 0
         ec[L.E_PROGRESS] = self.progress_obs
+        ec[L.E_LANDING_WINDOW] = self.landing_window_s
+        ec[L.E_LANDING_SHARPNESS] = self.landing_sharpness
         ec[L.E_OBS_PROGRESS] = (self.obs_dim - self.privileged_dim - filtered_dim
                                 - self.progress_obs)
         ec[L.E_OBS_ACT_HIST] = ec[L.E_OBS_PROGRESS] - 4 * self.action_history

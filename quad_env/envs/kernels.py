@@ -148,14 +148,18 @@ def _terminate(i, s, err, yaw_err, touch, r22, finite, episode, task_consts, env
 
 
 @inline
-def _landing(i, s, touch, r22, t, dt, landed, crash_td, episode, acc, task_consts, r_max):
-    """The Maneuver's landing: the bonus of a landing (`reward.landing_bonus`), the task's
-    touchdown check, the touchdown speed kept for the summary."""
+def _landing(i, s, touch, r22, t, dt, landed, crash_td, episode, acc, task_consts,
+             env_consts):
+    """The Maneuver's landing: the bonus of a landing (`reward.landing_bonus`, full from the
+    reference's touchdown less the landing window), the task's touchdown check, the
+    touchdown speed kept for the summary."""
     bonus = 0.0
-    ok, quality = C.landing_quality(task_consts, s, touch, r22)
+    ok, quality = C.landing_quality(task_consts, s, touch, r22,
+                                    env_consts[L.E_LANDING_SHARPNESS])
     if landed:
-        bonus = landing_bonus(t, task_consts[C.C_T_REF_LAND], task_consts[C.C_DURATION], dt,
-                              quality, r_max)
+        t_full = task_consts[C.C_T_REF_LAND] - env_consts[L.E_LANDING_WINDOW]
+        bonus = landing_bonus(t, t_full, task_consts[C.C_DURATION], dt, quality,
+                              env_consts[L.E_R_MAX])
         if ok:
             acc[C.A_TD_OK] = 1.0
     if landed or crash_td:
@@ -251,7 +255,7 @@ def _evaluate_one(i, j, lane, state, episode, noise, noise_idx, ref, ends, task_
     acc = episode[i, L.EP_ACC:L.EP_ACC + C.A_DIM]
     if task_consts[C.C_ON_GROUND] > 0:
         r6 += _landing(i, s, touch, rot[8], t, dt, landed, crash_td, episode, acc, task_consts,
-                       env_consts[L.E_R_MAX])
+                       env_consts)
     r7 = 0.0
     if (env_consts[L.RW_TAKEOFF] > 0 and task_consts[C.C_ON_GROUND] > 0 and s[2] <= 0.0
             and episode[i, L.EP_AIRBORNE] < 0.5 and phase < task_consts[C.C_PH_LINE1]):

@@ -118,7 +118,9 @@ E_WEIGHTS = 22  # 22:32 the reward weights, in REWARD_WEIGHTS order
  E_GRAVITY) = range(32, 44)
 E_FILT_GAIN = 44  # 44:50 the filter's steady gain (3, 2), row-major
 E_PROGRESS, E_OBS_PROGRESS = 50, 51  # 1 with the phase's progress observed; where it is
-E_DIM = 52  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
+E_LANDING_WINDOW = 52  # [s] the Maneuver's full landing bonus from this long before 37 s
+E_LANDING_SHARPNESS = 53  # the landing quality's speed factor k (1: v1's curve)
+E_DIM = 54  # E_MAX_POS_ERR: terminate beyond this position error [m] (0: never); E_ACT_HIST:
 # actions in the history, E_OBS_ACT_HIST and E_OBS_PRIVILEGED where they start in the
 # observation; E_R_MAX: the best step reward (the landing bonus pays it per step);
 # E_HEAD_COSINE: 1 for v0's broad heading term (1 + cos e) / 2, 0 for v1's 1 - |e| / pi;

@@ -96,10 +96,13 @@ ENV_DOC = """
     off; e_z the height error) in the same zone: with the flare term alone a policy may hover
     above the descending reference;
     Maneuver: on landing + ramp x q x 1.9 x (steps from max(t, 37 s) to 60 s), q =
-    exp(-max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2), ramp = clip(1 - (37 s - t) / 2 s, 0, 1):
+    exp(-k max(v_td - 0.005, 0) / 0.01) exp(-d_pad / 0.2) (`landing_sharpness` k, a training
+    option, default 1), ramp = clip(1 - (37 s - t) / 2 s, 0, 1):
     landing softly is worth as much as flying on, and landing ahead of the reference's
-    touchdown (37 s) pays less, nothing from 2 s early. Every non-terminal step is worth at
-    least 0.1, so crashing early never pays.
+    touchdown (37 s) pays less, nothing from 2 s early; with `landing_window_s` w (a training
+    option, default 0, at most the 10 s flare) 37 s - w takes the place of 37 s in both: a
+    soft touchdown anywhere in the last w seconds of the flare earns the full bonus. Every
+    non-terminal step is worth at least 0.1, so crashing early never pays.
     The weights are keyword arguments (Gymnasium's `*_weight` convention), defaults as above:
     `position_weight` 1, `velocity_weight` 0.3, `heading_weight` 0.4, `alive_weight` 0.2,
     `rate_weight` 0.02, `effort_weight` 0.05 (the caps 0.05 stay), `crash_penalty` 10,
@@ -164,6 +167,8 @@ ENV_DOC = """
     | privileged_obs | False | append the privileged block (for critics) |
     | position_weight ... flare_height_weight | see Rewards | the reward's weights |
     | heading_reward | "linear" | the broad heading term: "linear" (v1) or "cosine" (v0) |
+    | landing_window_s | 0 | Maneuver: the full landing bonus from this long before the reference's touchdown [s] |
+    | landing_sharpness | 1 | Maneuver: k in the landing quality's speed term (Rewards) |
     | render_mode | None | "rgb_array" (frames, `quad_env.envs.rendering`) or "human" (live rerun viewer) |
     | render_size | (640, 480) | frame width and height [pixels] |
 
@@ -184,9 +189,10 @@ ENV_DOC = """
       Maneuver's pad only); `takeoff_weight`, `flare_weight` and `flare_height_weight`, off
       by default, and `info["reward_takeoff"]`, `info["reward_flare"]`,
       `info["reward_flare_height"]`; the `sensor_entries` attribute; `start_time_min`;
-      `progress_obs`; random start times: a Maneuver start after the takeoff has climbed (its
-      touchdown lands; it had sat on the pad through the flare), and no airborne start is put
-      on the ground.
+      `progress_obs`; `landing_window_s` and `landing_sharpness` (training options, the
+      reward unchanged at their defaults); random start times: a Maneuver start after the
+      takeoff has climbed (its touchdown lands; it had sat on the pad through the flare), and
+      no airborne start is put on the ground.
     - v0: initial release. Changes within v0, one line each (details in `CHANGELOG.md`):
       - the Maneuver's landing bonus counts from the reference's touchdown and fades out for
         earlier touchdowns; its quality is exp(-max(v_td - v_ok, 0) / v_max) exp(-d_pad / 0.2)

@@ -51,6 +51,11 @@ DEFAULT_WEIGHTS = dict(zip(L.REWARD_WEIGHTS, (W_POS, W_VEL, W_HEAD, W_ALIVE, W_R
 # it [s]. Over 2 s, the bonus gained by waiting (~1,300 per s) matches what a discount of 0.99
 # per 20 ms step takes from it, so a learner has no reason to land early.
 LANDING_RAMP_S = 2.0
+# Maneuver, a training option (0: off): the landing window, how long before the reference's
+# touchdown a landing already earns the full bonus (the rest of the episode at the best step).
+# Without it a touchdown in the flare ahead of the ramp ends the episode with nothing, and the
+# learners held 1 to 3 cm above the reference's last centimetre (docs/training.md). At most
+# the reference's flare (27 s to 37 s): earlier, a touchdown could skip the descent.
 
 
 def best_step(weights: dict) -> float:
@@ -119,10 +124,11 @@ def flare_height_term(e_z, ec):
 
 
 @inline
-def landing_bonus(t, t_ref, duration, dt, quality, r_max):
+def landing_bonus(t, t_full, duration, dt, quality, r_max):
     """The Maneuver's bonus for landing at time t [s] with `quality` in [0, 1]: the best step
-    reward for every step left of the episode from the reference's touchdown t_ref on, fading
-    to nothing for touchdowns up to LANDING_RAMP_S ahead of it, so that rushing to the pad
-    never pays, discounted or not; r_max: the best step reward (`best_step`)."""
-    ramp = min(max(1.0 - (t_ref - t) / LANDING_RAMP_S, 0.0), 1.0)
-    return ramp * quality * r_max * max(duration - max(t, t_ref), 0.0) / dt
+    reward for every step left of the episode from t_full on (the reference's touchdown, or as
+    much earlier as the landing window), fading to nothing for touchdowns up to LANDING_RAMP_S
+    ahead of it, so that rushing to the pad never pays, discounted or not; r_max: the best
+    step reward (`best_step`)."""
+    ramp = min(max(1.0 - (t_full - t) / LANDING_RAMP_S, 0.0), 1.0)
+    return ramp * quality * r_max * max(duration - max(t, t_full), 0.0) / dt

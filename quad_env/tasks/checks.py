@@ -59,8 +59,9 @@ def touchdown_is_crash(c, touch, r22, airborne):
 
 
 @inline
-def landing_quality(c, pos, touch, r22):
-    """(success flag, quality in [0, 1]) of a Maneuver touchdown with vertical speed `touch`."""
+def landing_quality(c, pos, touch, r22, sharpness):
+    """(success flag, quality in [0, 1]) of a Maneuver touchdown with vertical speed `touch`;
+    `sharpness` k scales the speed's exponent (1: the default curve)."""
     if math.isnan(touch):
         return False, 0.0
     dist = math.hypot(pos[0] - c[C_PAD], pos[1] - c[C_PAD + 1])
@@ -69,7 +70,8 @@ def landing_quality(c, pos, touch, r22):
     # full marks up to half the allowed speed (a margin against gusts), 1/e at 1.5 times it;
     # measured: with exp(-max(v - 0.01, 0) / 0.05) a trained policy landed at 1 to 4 cm/s
     v_ok = 0.5 * c[C_TD_SPEED_MAX]
-    quality = math.exp(-max(touch - v_ok, 0.0) / c[C_TD_SPEED_MAX]) * math.exp(-dist / 0.2)
+    quality = (math.exp(-sharpness * max(touch - v_ok, 0.0) / c[C_TD_SPEED_MAX])
+               * math.exp(-dist / 0.2))
     return ok, quality
 
 

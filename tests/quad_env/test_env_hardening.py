@@ -73,6 +73,8 @@ KEYWORDS = {
     "action_type": st.sampled_from(["normalized", "rotor_speed", "torque", None]),
     "filtered_obs": st.one_of(st.booleans(), st.integers(0, 1), st.just("yes")),
     "progress_obs": st.one_of(st.booleans(), st.integers(0, 1), st.just("yes")),
+    "landing_window_s": st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.just("x")),
+    "landing_sharpness": st.one_of(st.floats(allow_nan=True, allow_infinity=True), st.just("x")),
 }
 
 

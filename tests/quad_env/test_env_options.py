@@ -38,7 +38,8 @@ def rollout(env_id, steps=60, seed=3, n=None, **kwargs):
 def test_every_option_at_its_default_is_the_default_env():
     _, a = rollout(HOVER, profile="perturbed")
     _, b = rollout(HOVER, profile="perturbed", action_history=0, privileged_obs=False,
-                   filtered_obs=False, progress_obs=False,
+                   filtered_obs=False, progress_obs=False, landing_window_s=0.0,
+                   landing_sharpness=1.0,
                    max_pos_err=None, max_yaw_err_deg=None, guided_start_fraction=0.0,
                    start_ranges={},
                    **DEFAULT_WEIGHTS)

@@ -346,13 +346,13 @@ def test_observed_mean_error_is_the_moving_average_of_the_observed_error():
     assert np.linalg.norm(avg) > 0.01  # the unpowered-correction drift shows up in it
 
 
-def _land_from(t0: float) -> dict:
-    """A soft touchdown on the pad, descending at 5 mm/s from 2 mm, starting at time t0."""
-    env = make("quad_env/Maneuver-v1")
+def _land_from(t0: float, sink: float = 0.005, **kwargs) -> dict:
+    """A touchdown on the pad, descending at `sink` [m/s] from 2 mm, starting at time t0."""
+    env = make("quad_env/Maneuver-v1", **kwargs)
     env.reset(seed=0)
     core = env.unwrapped.core
     core.state[0, :3] = (5.0, 5.0, 0.002)
-    core.state[0, 3:6] = (0.0, 0.0, -0.005)
+    core.state[0, 3:6] = (0.0, 0.0, -sink)
     core.state[0, 6:10] = (np.sqrt(0.5), 0.0, 0.0, np.sqrt(0.5))  # yaw 90 deg
     core.state[0, 13:] = core.w_hover
     core.set_time(0, t0, airborne=True)
@@ -376,6 +376,49 @@ def test_landing_ahead_of_the_reference_does_not_pay():
     assert on_time["reward_terminal"] == pytest.approx(full, rel=1e-6)
     assert late["reward_terminal"] == pytest.approx(0.5 * R_MAX * (60.0 - t_ref) * 50, rel=1e-6)
     assert early["reward_terminal"] == 0.0
+
+
+def test_a_landing_window_pays_the_full_bonus_that_long_before_the_reference():
+    """`landing_window_s` w moves where the bonus is full from the reference's touchdown to w
+    earlier (the best step for every step left from the touchdown on) and its 2 s fade-out
+    with it; the same touchdowns without it pay nothing. Beyond the flare it is refused."""
+    t_ref = make("quad_env/Maneuver-v1").unwrapped.core.task.reference.starts[-1]
+    w = 8.0
+    t_full = t_ref - w
+    inside = _land_from(t_full + 3.0, landing_window_s=w)  # touchdowns 0.4 s after the start
+    fading = _land_from(t_full - 1.4, landing_window_s=w)
+    before = _land_from(t_full - 2.4, landing_window_s=w)
+    assert inside["landed"] and fading["landed"] and before["landed"]
+    assert inside["reward_terminal"] == pytest.approx(R_MAX * (60.0 - t_full - 3.4) * 50,
+                                                      rel=1e-6)
+    assert fading["reward_terminal"] == pytest.approx(0.5 * R_MAX * (60.0 - t_full) * 50,
+                                                      rel=1e-6)
+    assert before["reward_terminal"] == 0.0
+    assert _land_from(t_full + 3.0)["reward_terminal"] == 0.0  # the default: w = 0
+    with pytest.raises(ValueError, match="landing_window_s"):
+        make("quad_env/Maneuver-v1", landing_window_s=10.5)  # the flare is 10 s
+    with pytest.raises(ValueError, match="landing_window_s"):
+        make("quad_env/Hover-v1", landing_window_s=1.0)
+
+
+def test_landing_sharpness_scales_the_touchdown_speeds_exponent():
+    """Quality exp(-k max(v - 5 mm/s, 0) / 1 cm/s): at 1.5 cm/s the bonus with k = 4 is
+    exp(-3) of the one with k = 1 (the default); at 5 mm/s k changes nothing."""
+    t_ref = make("quad_env/Maneuver-v1").unwrapped.core.task.reference.starts[-1]
+    fast = {k: _land_from(t_ref, sink=0.015, landing_sharpness=k) for k in (1.0, 4.0)}
+    assert fast[1.0]["touchdown_speed"] == pytest.approx(0.015, abs=2e-4)
+    assert fast[1.0]["t"] == fast[4.0]["t"]
+    v = float(fast[1.0]["touchdown_speed"])
+    assert fast[1.0]["reward_terminal"] == pytest.approx(
+        np.exp(-(v - 0.005) / 0.01) * R_MAX * (60.0 - float(fast[1.0]["t"])) * 50, rel=1e-6)
+    assert fast[4.0]["reward_terminal"] == pytest.approx(
+        np.exp(-3.0 * (v - 0.005) / 0.01) * fast[1.0]["reward_terminal"], rel=1e-9)
+    soft = [_land_from(t_ref, landing_sharpness=k)["reward_terminal"] for k in (1.0, 4.0)]
+    assert soft[0] == soft[1] > 0
+    with pytest.raises(ValueError, match="landing_sharpness"):
+        make("quad_env/Maneuver-v1", landing_sharpness=0.0)
+    with pytest.raises(ValueError, match="landing_sharpness"):
+        make("quad_env/Hover-v1", landing_sharpness=2.0)
 
 
 @pytest.mark.extra("train")
