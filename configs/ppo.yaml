@@ -64,16 +64,18 @@ quad_env/Maneuver-v1:
   # 3 cm above the pad to the episode's end), a quality 8x as sharp in the touchdown speed
   # (at 1 it touched down at 1.7 cm/s as soon as the window opened) and a discount of 0.995
   # (0.99: 73 % perturbed against 83 %, more episodes never touched down); the learning rate
-  # decays (at a constant 1e-3 the evaluations swung between 0 % and 100 %). The warm start
-  # this block had: configs/experiments/ppo_maneuver_warm_start.yaml
-  n_timesteps: !!float 1e7
+  # decays (at a constant 1e-3 the evaluations swung between 0 % and 100 %). Training episodes
+  # end 30 deg off the reference's heading: seed 1 flew line 2 nose 53 deg short of the turn.
+  # 15 M steps: seed 1 lands 68 % (59 % at 10 M). The warm start this block had:
+  # configs/experiments/ppo_maneuver_warm_start.yaml
+  n_timesteps: !!float 1.5e7
   learning_rate: lin_1e-3
   gamma: 0.995
   max_episode_steps: 1000  # evaluated over the full 60 s from t = 0
   env_kwargs: {profile: perturbed, random_start_time: 0.5, max_pos_err: 1.0,
                guided_start_fraction: 0.5, takeoff_weight: 3.0, heading_weight: 1.0,
                flare_weight: 1.0, filtered_obs: true, landing_window_s: 10.0,
-               landing_sharpness: 8.0}
+               landing_sharpness: 8.0, max_yaw_err_deg: 30}
   # 50 episodes per profile: the evaluation picks best/, and fewer leave it to luck
   eval: {freq: 1000000, n_episodes: 50, profiles: [nominal, perturbed]}
   checkpoint_freq: 1000000
