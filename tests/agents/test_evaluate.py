@@ -26,8 +26,9 @@ def evaluate(*args, timeout=600):
 
 
 def direct_rollout(agent, env_id, seed, profile="nominal"):
-    """One episode on the single env (gymnasium.make: PassiveEnvChecker, TimeLimit)."""
-    env = gym.make(env_id, profile=profile)
+    """One episode on the single env (gymnasium.make: PassiveEnvChecker, TimeLimit), with the
+    observation options the agent was trained on."""
+    env = gym.make(env_id, profile=profile, **getattr(agent, "obs_kwargs", {}))
     obs, _ = env.reset(seed=seed)
     state, start, ret = None, True, 0.0
     while True:
