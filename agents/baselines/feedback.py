@@ -66,9 +66,8 @@ class FeedbackAgent(AnalyticAgent):
                         ("zeta_land", zeta_land)):
             if not (isinstance(v, (int, float)) and np.isfinite(v) and v > 0):
                 raise ValueError(f"FeedbackAgent {name} must be a finite number > 0, got {v!r}")
-        names = getattr(reference, "phase_names", ())
         # start of the reference's flare [s]; None: a flight plan without a landing
-        self.t_flare = float(reference.starts[names.index("flare")]) if "flare" in names else None
+        self.t_flare = reference.phase_start("flare")
         super().__init__(reference, params, dt, action_map, start_on_ground)
         self.w_pos_given = w_pos
         if w_pos is None:

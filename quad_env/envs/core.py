@@ -247,16 +247,16 @@ class QuadCore:
         other than their defaults (0, 1) for a task that lands only."""
         window = arguments.number("landing_window_s", window, low=0.0)
         sharpness = arguments.number("landing_sharpness", sharpness, low=0.0, low_open=True)
-        names = getattr(self.task.reference, "phase_names", ())
-        if "flare" not in names:
+        ref = self.task.reference
+        t_flare = ref.phase_start("flare")
+        if t_flare is None:
             for name, v, default in (("landing_window_s", window, 0.0),
                                      ("landing_sharpness", sharpness, 1.0)):
                 if v != default:
                     raise ValueError(f"{name} needs a task that lands (Maneuver), got {v!r} "
                                      f"for {type(self.task).__name__}")
             return window, sharpness
-        starts = self.task.reference.starts
-        flare = float(starts[-1] - starts[names.index("flare")])
+        flare = ref.duration - t_flare
         if window > flare:
             raise ValueError(f"landing_window_s [s] must be at most the reference's flare "
                              f"({flare:g} s before its touchdown), got {window!r}")

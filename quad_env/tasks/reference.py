@@ -49,6 +49,10 @@ class Reference:
         """The elapsed share of the phase at times t [s]: zero for a reference of one phase."""
         return np.zeros_like(np.atleast_1d(np.asarray(t, dtype=np.float64)))
 
+    def phase_start(self, name: str) -> float | None:
+        """When the phase `name` begins [s]; None for a reference without it."""
+        return None
+
 
 class SetPoint(Reference):
     """A constant position and yaw."""
@@ -190,6 +194,11 @@ class PiecewisePolynomial(Reference):
 
     def phase_of(self, t):
         return np.clip(np.searchsorted(self.starts, t, side="right") - 1, 0, len(self.segments) - 1)
+
+    def phase_start(self, name: str) -> float | None:
+        if name not in self.phase_names:
+            return None
+        return float(self.starts[self.phase_names.index(name)])
 
     def progress(self, t) -> np.ndarray:
         """The elapsed share of the phase at time t [s], 0 at its start to 1 at its end (1 after
