@@ -76,6 +76,8 @@ quad_env/Maneuver-v1:
                guided_start_fraction: 0.5, takeoff_weight: 3.0, heading_weight: 1.0,
                flare_weight: 1.0, filtered_obs: true, landing_window_s: 10.0,
                landing_sharpness: 8.0, max_yaw_err_deg: 30}
-  # 50 episodes per profile: the evaluation picks best/, and fewer leave it to luck
-  eval: {freq: 1000000, n_episodes: 50, profiles: [nominal, perturbed]}
+  # the evaluation picks best/: 150 perturbed episodes (nominal is flown once, being
+  # deterministic); with 50, the picked policies landed 53 to 74 % on the benchmark's 100 after
+  # 80 to 91 % on the evaluation's 50 (docs/training.md)
+  eval: {freq: 1000000, n_episodes: 150, profiles: [nominal, perturbed]}
   checkpoint_freq: 1000000

@@ -315,3 +315,45 @@ def test_every_recipe_file_validates_for_its_algorithm(path):
         block = cfg.load(algo, env_id, path)
         assert block["n_timesteps"] > 0
         gym.make(env_id, **block.get("env_kwargs", {})).close()  # the env takes its options
+
+
+def test_the_evaluation_flies_a_deterministic_profile_once(tmp_path, monkeypatch):
+    """Nominal gives the same episode from every seed (`Profile.is_deterministic`), so each
+    evaluation flies it once and the perturbed profile `n_episodes` times; the row holds both
+    rates, and a run's best/ is picked by their mean as before."""
+    from agents.training import callbacks
+
+    flown = []
+
+    class Result:
+        def __init__(self, profile):
+            self.profile = profile
+
+        def rate(self):
+            return 1.0 if self.profile == "nominal" else 0.5
+
+        def mean(self, key):
+            return 0.0
+
+    def fly(agent, env_id, n, profile, seed, **kwargs):
+        flown.append((profile, n))
+        return Result(profile)
+
+    class Model:
+        logger = type("Logger", (), {"record": lambda self, k, v: None})()
+
+        def get_vec_normalize_env(self):
+            return None
+
+    monkeypatch.setattr(callbacks, "run_episodes", fly)
+    monkeypatch.setattr(callbacks, "LearnedAgent", lambda *a, **k: None)
+    monkeypatch.setattr(callbacks.runs, "save_run_state",
+                        lambda model, where: Path(where).mkdir(parents=True))
+    ev = callbacks.SuccessEval("quad_env/Maneuver-v1", tmp_path, 1, 7, ["nominal", "perturbed"],
+                               {})
+    ev.model = Model()
+    ev.t0 = time.time()
+    row = ev._evaluate()
+    assert flown == [("nominal", 1), ("perturbed", 7)]
+    assert row["success_nominal"] == 1.0 and row["success_perturbed"] == 0.5
+    assert ev.best[0] == 0.75
