@@ -63,7 +63,7 @@ SMOOTHNESS_REQUIRED = ("weight", "sigma")
 SMOOTHNESS_INPUTS = ("all", "sensors")
 EVAL_KEYS = {
     "freq": ((int, float), "environment steps between evaluations"),
-    "n_episodes": ((int,), "episodes per profile (run side by side)"),
+    "n_episodes": ((int,), "episodes per random profile (run side by side; nominal: one)"),
     "profiles": ((list,), "profiles evaluated, e.g. [nominal, perturbed]"),
 }
 NORMALIZE_KEYS = {"norm_obs": (bool,), "norm_reward": (bool,), "clip_obs": (int, float),

@@ -2,10 +2,7 @@ algo: ppo
 env_id: quad_env/Maneuver-v1
 seed: 1
 conf_file: configs/ppo.yaml
-overrides:
-  env_kwargs:
-    max_yaw_err_deg: 30
-  n_timesteps: 15000000.0
+overrides: {}
 config:
   policy: MlpPolicy
   n_envs: 64
@@ -46,7 +43,7 @@ config:
     max_yaw_err_deg: 30
   eval:
     freq: 1000000
-    n_episodes: 50
+    n_episodes: 150
     profiles:
     - nominal
     - perturbed

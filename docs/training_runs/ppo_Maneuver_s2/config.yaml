@@ -43,7 +43,7 @@ config:
     max_yaw_err_deg: 30
   eval:
     freq: 1000000
-    n_episodes: 50
+    n_episodes: 150
     profiles:
     - nominal
     - perturbed
