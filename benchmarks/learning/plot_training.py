@@ -4,7 +4,7 @@ benchmarks/learning/bench_training.py): one figure per task, and a small summary
 Usage: python benchmarks/learning/plot_training.py [--runs docs/training_runs] [--out docs/images]
 
 Per task: success rate (perturbed solid, nominal dotted) and perturbed position RMSE against
-env steps and against wall-clock (a warm start's time included), PPO and SAC side by side, the
+env steps and against wall-clock (any warm start's time included), PPO and SAC side by side, the
 seeds overlaid, and the feedback baseline's level on the same evaluation episodes as a dashed
 line. The evaluations are train.py's own (the config's `eval` episodes, seeds 10000 on).
 """
@@ -90,7 +90,7 @@ def plot_task(task: str, runs: dict, out: Path) -> Path:
                 ax_e.axhline(level["perturbed"][1], color="k", ls="--", lw=1)
             ax_s.set_title(f"{algo.upper()} {task}")
             ax_e.set_xlabel("env steps [M]" if xkey == "timesteps"
-                            else "wall-clock [min] (warm start included)")
+                            else "wall-clock [min] (any warm start included)")
             ax_s.grid(alpha=0.3)
             ax_e.grid(alpha=0.3, which="both")
             if not runs.get((algo, task)):
@@ -106,7 +106,7 @@ def plot_task(task: str, runs: dict, out: Path) -> Path:
                 labels.append(lab)
     fig.legend(handles, labels, loc="lower center", ncol=len(labels), frameon=False)
     fig.suptitle(f"{task}-v{VERSION}: train.py's evaluations during training (RL env steps; "
-                 f"wall-clock includes a warm start)", fontsize=11)
+                 f"wall-clock includes any warm start)", fontsize=11)
     fig.tight_layout(rect=(0, 0.05, 1, 1))
     path = out / f"training_{task}.png"
     fig.savefig(path, dpi=80)
