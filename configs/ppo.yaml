@@ -78,6 +78,6 @@ quad_env/Maneuver-v1:
                landing_sharpness: 8.0, max_yaw_err_deg: 30}
   # the evaluation picks best/: 150 perturbed episodes (nominal is flown once, being
   # deterministic); with 50, the picked policies landed 53 to 74 % on the benchmark's 100 after
-  # 80 to 91 % on the evaluation's 50 (docs/training.md)
+  # 60 to 88 % on the evaluation's 50 (docs/training.md)
   eval: {freq: 1000000, n_episodes: 150, profiles: [nominal, perturbed]}
   checkpoint_freq: 1000000

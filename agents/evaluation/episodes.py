@@ -17,6 +17,7 @@ from gymnasium.vector import AutoresetMode
 import quad_env  # noqa: F401  (registers the ids)
 
 from quad_env.envs.layout import REWARD_KEYS, SUMMARY_KEYS
+from quad_env.envs.profiles import PROFILES
 from quad_env.envs.recording import EpisodeLog
 
 
@@ -35,6 +36,11 @@ class EvalResult:
 
     def mean(self, key: str) -> float:
         return float(np.mean([e[key] for e in self.episodes]))
+
+
+def episodes_needed(profile: str, n: int) -> int:
+    """A profile without randomness gives the same episode for every seed: one stands for n."""
+    return 1 if PROFILES[profile].is_deterministic else n
 
 
 def make_vec(env_id: str, n: int, profile: str = "nominal", vehicle: str = "ae352",

@@ -17,11 +17,10 @@ from agents import interrupts, runs
 from agents.learned import AgentLoadError
 from agents.loading import LEARNED, NAMES, SHIPPED, load_agent
 from agents.training.provenance import git_commit
-from quad_env.envs.profiles import PROFILES
 from quad_env.envs.recording import write_rrd
 from quad_env.files import describe_free, free_space
 
-from .episodes import run_episodes
+from .episodes import episodes_needed, run_episodes
 from .plots import plot_task
 from .results import episode_row, markdown_table, summarize, write_results
 
@@ -54,10 +53,9 @@ DEFAULT_EPISODES_OTHERS = 10
 
 
 def episodes_for(profile: str, asked: int | None, env_id: str) -> int:
-    """A profile without randomness gives the same episode for every seed: it runs once."""
-    if PROFILES[profile].is_deterministic:
-        return 1
-    return asked if asked is not None else DEFAULT_EPISODES.get(env_id, DEFAULT_EPISODES_OTHERS)
+    """The episodes asked for (or the env's default), one for a profile without randomness."""
+    return episodes_needed(profile, asked if asked is not None
+                           else DEFAULT_EPISODES.get(env_id, DEFAULT_EPISODES_OTHERS))
 
 
 def check_out(out: Path) -> None:

@@ -10,11 +10,10 @@ import numpy as np
 from stable_baselines3.common.callbacks import BaseCallback
 
 from agents import runs
-from agents.evaluation.episodes import run_episodes
+from agents.evaluation.episodes import episodes_needed, run_episodes
 from agents.learned import LearnedAgent
 from quad_env.files import replace_via
 from quad_env.envs.core import TRAINING_OPTIONS
-from quad_env.envs.profiles import PROFILES
 
 
 class ActorAverage(BaseCallback):
@@ -142,8 +141,7 @@ class SuccessEval(BaseCallback):
         row = {"timesteps": self.num_timesteps, "wall_s": round(time.time() - self.t0, 1)}
         rates, rmses, returns = [], [], []
         for prof in self.profiles:
-            # a deterministic profile flies the same episode from every seed: one stands for all
-            n = 1 if PROFILES[prof].is_deterministic else self.n_episodes
+            n = episodes_needed(prof, self.n_episodes)
             res = run_episodes(agent, self.env_id, n, profile=prof, seed=self.seed,
                                **self.env_kwargs)
             rates.append(res.rate())
