@@ -4,6 +4,8 @@ JAX port with the same API (the `sbx` extra). One place names each class and act
 from __future__ import annotations
 
 import os
+import tempfile
+from pathlib import Path
 
 from quad_env.extras import require
 
@@ -13,6 +15,31 @@ BACKENDS = ("sb3", "sbx")
 ALGOS = {"sb3": ("ppo", "sac", "td3"), "sbx": ("sac", "td3")}
 # XLA on one CPU thread, as torch.set_num_threads(1): small MLPs gain nothing from more
 XLA_ONE_THREAD = "--xla_cpu_multi_thread_eigen=false intra_op_parallelism_threads=1"
+JAX_CACHE_MAX_BYTES = 1 << 30  # a limit turns on JAX's file lock: processes share the cache
+
+
+def jax_cache_dir() -> Path:
+    """Where sbx's compiled steps are kept between processes (`jax_compile_cache`)."""
+    home = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(home) / "quad_env" / "jax"
+
+
+def jax_compile_cache() -> None:
+    """JAX's persistent compilation cache, before jax loads: every jitted function (JAX keeps
+    only those over 1 s by default) in `jax_cache_dir()`, so that a process loads what an
+    earlier one compiled instead of compiling it again. A cache the user named
+    (`JAX_COMPILATION_CACHE_DIR`) is kept; none where the folder cannot be written."""
+    if "JAX_COMPILATION_CACHE_DIR" in os.environ:
+        return
+    folder = jax_cache_dir()
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+    except OSError:
+        return
+    os.environ["JAX_COMPILATION_CACHE_DIR"] = str(folder)
+    os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")
+    os.environ.setdefault("JAX_COMPILATION_CACHE_MAX_SIZE", str(JAX_CACHE_MAX_BYTES))
 
 
 def check(algo: str, backend: str) -> None:
@@ -31,6 +58,7 @@ def algo_class(algo: str, backend: str = "sb3", smoothness: dict | None = None):
     if backend == "sbx":
         require("sbx", "backend sbx")
         os.environ.setdefault("XLA_FLAGS", XLA_ONE_THREAD)  # read when jax first loads
+        jax_compile_cache()
         if smoothness:
             from .smooth import smooth_class
 

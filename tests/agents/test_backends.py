@@ -5,6 +5,7 @@ train.py, resumed, loaded and evaluated: the tiny SAC run of test_training.py.)"
 
 from __future__ import annotations
 
+import importlib.util
 import re
 
 import numpy as np
@@ -105,3 +106,66 @@ def test_a_shipped_sbx_policy_without_the_extra_names_it(monkeypatch):
                         lambda m: m not in ("sbx", "jax", "flax") and real(m))
     with pytest.raises(AgentLoadError, match=re.escape('pip install "quad_env[sbx]"')):
         load_agent("sac", HOVER)  # the shipped SAC Hover policy trains on sbx
+
+
+
+JIT_ONCE = ("import sys; sys.path.insert(0, {root!r}); from agents.training.backends import "
+            "jax_compile_cache; jax_compile_cache(); import jax; "
+            "jax.jit(lambda x: (x * 3.0).sum())(jax.numpy.ones(5)).block_until_ready(); "
+            "print(jax.config.jax_compilation_cache_dir)")
+
+
+def test_the_jax_cache_goes_to_the_users_cache_folder_unless_one_is_named_or_unwritable(
+        tmp_path, monkeypatch):
+    import os
+
+    from agents.training import backends
+
+    for var in ("JAX_COMPILATION_CACHE_DIR", "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS",
+                "JAX_COMPILATION_CACHE_MAX_SIZE"):
+        monkeypatch.delenv(var, raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "file"))
+    (tmp_path / "file").write_text("")  # not a folder: not writable, even by root
+    backends.jax_compile_cache()
+    assert "JAX_COMPILATION_CACHE_DIR" not in os.environ  # no cache, no error
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    monkeypatch.setenv("JAX_COMPILATION_CACHE_DIR", str(tmp_path / "mine"))
+    backends.jax_compile_cache()
+    assert os.environ["JAX_COMPILATION_CACHE_DIR"] == str(tmp_path / "mine")  # the user's
+    assert "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS" not in os.environ
+    monkeypatch.delenv("JAX_COMPILATION_CACHE_DIR")
+    backends.jax_compile_cache()
+    assert os.environ["JAX_COMPILATION_CACHE_DIR"] == str(tmp_path / "xdg" / "quad_env" / "jax")
+    assert os.environ["JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS"] == "0"  # every function
+    assert int(os.environ["JAX_COMPILATION_CACHE_MAX_SIZE"]) > 0  # JAX's file lock on
+    called = []
+    monkeypatch.setattr(backends, "jax_compile_cache", lambda: called.append(1))
+    if importlib.util.find_spec("sbx") is not None:
+        backends.algo_class("sac", "sbx")
+        assert called == [1]
+
+
+@pytest.mark.extra("sbx")
+def test_a_process_loads_what_an_earlier_one_compiled(tmp_path):
+    """What JAX does with that setting: the first process writes its entries, the next finds
+    them and writes none."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = str(Path(__file__).resolve().parents[2])
+    env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_")}
+    env["XDG_CACHE_HOME"] = str(tmp_path)
+    cache = tmp_path / "quad_env" / "jax"
+
+    def run():
+        r = subprocess.run([sys.executable, "-c", JIT_ONCE.format(root=root)], env=env,
+                           capture_output=True, text=True, timeout=120)
+        assert r.returncode == 0 and "Error" not in r.stderr, r.stderr[-2000:]
+        assert r.stdout.split()[-1] == str(cache)
+        return sorted(p.name for p in cache.iterdir() if not p.name.startswith("."))
+
+    first = run()
+    assert first, "nothing written"
+    assert run() == first
