@@ -15,11 +15,13 @@ ROOT = Path(__file__).resolve().parents[2]
 _SIGNALS = [s for s in (signal.SIGINT, signal.SIGTERM, getattr(signal, "SIGHUP", None)) if s]
 
 
-def in_process(script: str, *args: str) -> subprocess.CompletedProcess:
+def in_process(script: str, *args: str, progress_flag: bool = True
+               ) -> subprocess.CompletedProcess:
+    """(`progress_flag`: pass `--no-progress`, which train.py and evaluate.py take.)"""
     if str(ROOT) not in sys.path:
         sys.path.insert(0, str(ROOT))
     main = importlib.import_module(Path(script).stem).main
-    argv = ["--no-progress", *args]
+    argv = ["--no-progress", *args] if progress_flag else list(args)
     handlers = {s: signal.getsignal(s) for s in _SIGNALS}
     out, err = io.StringIO(), io.StringIO()
     try:

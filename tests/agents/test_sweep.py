@@ -16,6 +16,7 @@ import yaml
 
 from agents.training import config as cfg
 from agents.training.sweep import SweepError, load_space, nest, parse_seeds
+from in_process import in_process
 
 pytestmark = pytest.mark.slow  # Ray and training runs
 
@@ -68,22 +69,26 @@ def test_a_bad_search_space_names_the_key(tmp_path, space, match):
         load_space(write(tmp_path, space), "ppo", "quad_env/Hover-v1")
 
 
-def sweep(*args, timeout=600):
-    env = {**os.environ, "OMP_NUM_THREADS": "1"}
-    return subprocess.run([sys.executable, str(ROOT / "sweep.py"), *args], capture_output=True,
-                          text=True, timeout=timeout, cwd=ROOT, env=env)
+def refused(*args):
+    """sweep.py's main in this process (`in_process`: without a subprocess's imports), for
+    flags it must refuse before it starts Ray."""
+    r = in_process("sweep.py", *args, progress_flag=False)
+    ray = sys.modules.get("ray")
+    assert ray is None or not ray.is_initialized(), "Ray started"
+    assert "Ray instance" not in r.stderr
+    return r
 
 
 def test_bad_flags_fail_before_ray_starts(tmp_path):
-    r = sweep("--algo", "ppo", "--env", "quad_env/Hover-v1", "--seeds", "x", "--out",
-              str(tmp_path / "s"))
+    r = refused("--algo", "ppo", "--env", "quad_env/Hover-v1", "--seeds", "x", "--out",
+                str(tmp_path / "s"))
     assert r.returncode == 2 and "--seeds" in r.stderr
-    r = sweep("--algo", "ppo", "--env", "quad_env/Nope-v0", "--out", str(tmp_path / "s"))
+    r = refused("--algo", "ppo", "--env", "quad_env/Nope-v0", "--out", str(tmp_path / "s"))
     assert r.returncode == 2 and "Nope-v0" in r.stderr
-    r = sweep("--algo", "ppo", "--env", "quad_env/Hover-v1", "--space",
-              str(write(tmp_path, {"gamma": {"uniform": [1, 0]}})), "--out", str(tmp_path / "s"))
+    r = refused("--algo", "ppo", "--env", "quad_env/Hover-v1", "--space",
+                str(write(tmp_path, {"gamma": {"uniform": [1, 0]}})), "--out", str(tmp_path / "s"))
     assert r.returncode == 2 and "'gamma'" in r.stderr
-    assert not (tmp_path / "s").exists() and "Ray instance" not in r.stderr
+    assert not (tmp_path / "s").exists()
 
 
 @pytest.mark.long
@@ -137,9 +142,8 @@ def test_a_two_trial_sweep_stopped_by_sigterm_reports_the_crashing_trial_and_can
     best = yaml.safe_load((out / "best.yaml").read_text())["quad_env/Hover-v1"]
     assert best["env_kwargs"]["control_hz"] == 50
     cfg.validate(best, "ppo", "quad_env/Hover-v1", "best.yaml")  # ready for configs/
-    again = sweep(*args, "--n-timesteps", "512")
+    again = refused(*args, "--n-timesteps", "512")
     assert again.returncode == 2 and "--resume" in again.stderr  # not over the old one
-    assert "Ray instance" not in again.stderr  # refused before Ray starts
 
 
 def test_a_resumed_sweep_still_reports_the_trial_that_errored_before_it_stopped(tmp_path):
