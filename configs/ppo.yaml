@@ -58,17 +58,15 @@ quad_env/Maneuver-v1:
   <<: *base
   # from scratch: no warm start, no demonstrations, nothing of the baseline. Half the 20 s
   # episodes start at t = 0 on the pad, the rest at random times of the 37 s reference (half
-  # of those on it), ended 1 m off; the pad's takeoff slope, heading weight 1 and the filtered
-  # estimate as in the SAC recipe, but no flare term: the velocity noise alone costs it about
-  # a quarter per step in the flare, which a touchdown ends (with it, seed 1 landed 70 %,
-  # without 77 %; docs/training.md). What made it land: the landing window (a
+  # of those on it), ended 1 m off; the pad's takeoff slope, heading weight 1, the flare term
+  # and the filtered estimate as in the SAC recipe. What made it land: the landing window (a
   # soft touchdown anywhere in the flare's last 10 s earns the full bonus; without it PPO held
   # 3 cm above the pad to the episode's end), a quality 8x as sharp in the touchdown speed
   # (at 1 it touched down at 1.7 cm/s as soon as the window opened) and a discount of 0.995
   # (0.99: 73 % perturbed against 83 %, more episodes never touched down); the learning rate
   # decays (at a constant 1e-3 the evaluations swung between 0 % and 100 %). Training episodes
   # end 30 deg off the reference's heading: seed 1 flew line 2 nose 53 deg short of the turn.
-  # 15 M steps (with the flare term: seed 1 68 %, 59 % at 10 M). The warm start this block had:
+  # 15 M steps: seed 1 lands 68 % (59 % at 10 M). The warm start this block had:
   # configs/experiments/ppo_maneuver_warm_start.yaml
   n_timesteps: !!float 1.5e7
   learning_rate: lin_1e-3
@@ -76,7 +74,7 @@ quad_env/Maneuver-v1:
   max_episode_steps: 1000  # evaluated over the full 60 s from t = 0
   env_kwargs: {profile: perturbed, random_start_time: 0.5, max_pos_err: 1.0,
                guided_start_fraction: 0.5, takeoff_weight: 3.0, heading_weight: 1.0,
-               filtered_obs: true, landing_window_s: 10.0,
+               flare_weight: 1.0, filtered_obs: true, landing_window_s: 10.0,
                landing_sharpness: 8.0, max_yaw_err_deg: 30}
   # the evaluation picks best/: 150 perturbed episodes (nominal is flown once, being
   # deterministic); with 50, the picked policies landed 53 to 74 % on the benchmark's 100 after
