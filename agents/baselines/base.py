@@ -120,6 +120,11 @@ class StepTable:
     def __call__(self, k: np.ndarray) -> dict[str, np.ndarray]:
         k = np.asarray(k, dtype=np.int64)
         ci = k // self.chunk
+        c0 = int(ci[0])
+        if (ci == c0).all():  # one chunk (one vehicle, or a batch in step): rows of it
+            if c0 not in self.parts:
+                self.parts[c0] = self.fn(np.arange(c0 * self.chunk, (c0 + 1) * self.chunk))
+            return {key: v[k - c0 * self.chunk] for key, v in self.parts[c0].items()}
         for c in np.unique(ci):
             if c not in self.parts:
                 self.parts[c] = self.fn(np.arange(c * self.chunk, (c + 1) * self.chunk))

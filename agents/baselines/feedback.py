@@ -8,7 +8,7 @@ from quad_env.envs import layout as L
 from quad_env.envs.estimate import steady_kalman_gain
 
 from .base import AnalyticAgent, StepTable
-from .flatness import flat_inputs, rotor_speeds_for, vee
+from .flatness import cross, flat_inputs, rotor_speeds_for, vee
 
 W_POS, W_POS_LANDING = 2.5, 2.0  # horizontal position loop [rad/s]: without / with a landing
 LANDING_SPEED = 0.0005  # the landing's descent in the reference's flare [m/s]
@@ -151,9 +151,9 @@ class FeedbackAgent(AnalyticAgent):
         thrust = np.einsum("ni,ni->n", force, rot[:, :, 2])
         zc = force / np.linalg.norm(force, axis=1, keepdims=True)
         yc = ff["y_c"]
-        xc = np.cross(yc, zc)
+        xc = cross(yc, zc)
         xc /= np.linalg.norm(xc, axis=1, keepdims=True)
-        rc = np.stack([xc, np.cross(zc, xc), zc], axis=2)
+        rc = np.stack([xc, cross(zc, xc), zc], axis=2)
         rt = np.transpose(rot, (0, 2, 1))
         rel = rt @ rc  # R^T R_c
         e_r = 0.5 * vee(np.transpose(rel, (0, 2, 1)) - rel)
@@ -161,6 +161,6 @@ class FeedbackAgent(AnalyticAgent):
         dw_c = np.einsum("nij,nj->ni", rel, ff["domega_b"])
         e_w = omega - w_c
         inertia = np.asarray(p.inertia)
-        torque = (-self.k_r * e_r - self.k_w * e_w + np.cross(omega, omega * inertia)
-                  - inertia * (np.cross(omega, w_c) - dw_c))
+        torque = (-self.k_r * e_r - self.k_w * e_w + cross(omega, omega * inertia)
+                  - inertia * (cross(omega, w_c) - dw_c))
         return rotor_speeds_for(p, np.maximum(thrust, 0.0), torque)

@@ -49,6 +49,14 @@ def _unit(v, dv, ddv):
     return n, dn, ddn, s[:, 0]
 
 
+def cross(a, b):
+    """a x b, batched (N, 3): np.cross's own arithmetic without its axis handling, which is
+    most of its time on a few rows (the feedback agent's step)."""
+    a0, a1, a2 = a[:, 0], a[:, 1], a[:, 2]
+    b0, b1, b2 = b[:, 0], b[:, 1], b[:, 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=1)
+
+
 def vee(m):
     """The vector of each skew-symmetric part: (m - m^T) / 2 = [v]x, batched (N, 3, 3)."""
     return np.stack([m[:, 2, 1] - m[:, 1, 2], m[:, 0, 2] - m[:, 2, 0],
@@ -76,13 +84,13 @@ def flat_inputs(ref: RefSample, params: VehicleParams) -> FlatInputs:
     xc = np.stack([c, s, zero], axis=1)
     dyc = -r1 * xc
     ddyc = -r2 * xc - r1**2 * yc
-    u = np.cross(yc, zb)
-    du = np.cross(dyc, zb) + np.cross(yc, dzb)
-    ddu = np.cross(ddyc, zb) + 2.0 * np.cross(dyc, dzb) + np.cross(yc, ddzb)
+    u = cross(yc, zb)
+    du = cross(dyc, zb) + cross(yc, dzb)
+    ddu = cross(ddyc, zb) + 2.0 * cross(dyc, dzb) + cross(yc, ddzb)
     xb, dxb, ddxb, _ = _unit(u, du, ddu)
-    yb = np.cross(zb, xb)
-    dyb = np.cross(dzb, xb) + np.cross(zb, dxb)
-    ddyb = np.cross(ddzb, xb) + 2.0 * np.cross(dzb, dxb) + np.cross(zb, ddxb)
+    yb = cross(zb, xb)
+    dyb = cross(dzb, xb) + cross(zb, dxb)
+    ddyb = cross(ddzb, xb) + 2.0 * cross(dzb, dxb) + cross(zb, ddxb)
     rot = np.stack([xb, yb, zb], axis=2)
     drot = np.stack([dxb, dyb, dzb], axis=2)
     ddrot = np.stack([ddxb, ddyb, ddzb], axis=2)
@@ -91,5 +99,5 @@ def flat_inputs(ref: RefSample, params: VehicleParams) -> FlatInputs:
     omega = vee(omega_hat)
     domega = vee(rt @ ddrot - omega_hat @ omega_hat)
     inertia = np.asarray(params.inertia)
-    torque = domega * inertia + np.cross(omega, omega * inertia)
+    torque = domega * inertia + cross(omega, omega * inertia)
     return FlatInputs(rot, omega, domega, thrust, torque, rotor_speeds_for(params, thrust, torque))

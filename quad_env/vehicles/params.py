@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -106,10 +107,13 @@ class VehicleParams:
             -b * ROTOR_SPIN,         # reaction to the rotor's spin
         ])
 
-    @property
+    @functools.cached_property
     def mixer_inverse(self) -> np.ndarray:
-        """(4, 4) inverse of `mixer`: omega^2 = mixer_inverse @ [T, tau_x, tau_y, tau_z]."""
-        return np.linalg.inv(self.mixer)
+        """(4, 4) inverse of `mixer`: omega^2 = mixer_inverse @ [T, tau_x, tau_y, tau_z].
+        Computed once (a controller asks for it every step), read-only."""
+        inv = np.linalg.inv(self.mixer)
+        inv.setflags(write=False)
+        return inv
 
     def replace(self, **changes) -> VehicleParams:
         """A copy with some fields changed (dataclasses.replace)."""

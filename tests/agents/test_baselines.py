@@ -4,10 +4,12 @@ agent survives the perturbations, and the report's numbers come out of the agent
 import gymnasium as gym
 import numpy as np
 import pytest
+from hypothesis import given, settings, strategies as st
+from hypothesis.extra.numpy import arrays
 
 from agents.baselines import FeedForwardAgent, FeedbackAgent
 from agents.evaluation.episodes import run_episodes
-from agents.baselines.flatness import flat_inputs
+from agents.baselines.flatness import cross, flat_inputs
 from quad_env.envs.core import R_MAX
 from quad_env import dynamics, vehicles
 from quad_env.rotations import rotmat_to_quat
@@ -182,3 +184,11 @@ def test_the_feedback_landing_descends_at_its_own_speed_from_the_flare(speed):
     creep = (a["t"] > 29.0) & (a["t"] < t_touch - 1.0)
     np.testing.assert_allclose(a["vel_w"][creep, 2], -speed, rtol=0.05)
     assert ep["touchdown_speed_final"] == pytest.approx(speed, rel=0.1)
+
+
+@settings(max_examples=50, deadline=None)
+@given(arrays(np.float64, st.tuples(st.integers(1, 5), st.just(6)),
+              elements=st.floats(-1e6, 1e6, allow_nan=False)))
+def test_the_baselines_cross_product_is_numpys_to_the_bit(ab):
+    a, b = ab[:, :3], ab[:, 3:]
+    assert cross(a, b).tobytes() == np.cross(a, b).tobytes()

@@ -59,6 +59,10 @@ def test_mixer_inverse_round_trip():
         p = vehicles.get(name)
         w2 = np.array([1.0, 2.0, 3.0, 4.0]) * 1e4
         np.testing.assert_allclose(p.mixer_inverse @ (p.mixer @ w2), w2, rtol=1e-10)
+    p = vehicles.get("ae352")
+    assert p.mixer_inverse is p.mixer_inverse and not p.mixer_inverse.flags.writeable  # once
+    heavier = p.replace(k_thrust=2 * p.k_thrust)  # its own, not the cached one
+    np.testing.assert_allclose(heavier.mixer_inverse[:, 0], p.mixer_inverse[:, 0] / 2)
 
 
 def test_invalid_params_are_rejected():
