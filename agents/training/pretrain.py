@@ -132,8 +132,12 @@ def fit_and_normalize(norm, obs: np.ndarray) -> None:
         obs[s:s + CHUNK] = norm.normalize_obs(obs[s:s + CHUNK])
 
 
+def _say(message: str) -> None:
+    print(message, flush=True)  # as it happens, also into a pipe
+
+
 def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
-               max_episode_steps: int | None, log=print, frame_stack: int = 1) -> dict:
+               max_episode_steps: int | None, log=_say, frame_stack: int = 1) -> dict:
     """Behaviour-clone `spec["agent"]` into `model` (SB3 PPO or SAC) in place; returns stats."""
     import torch
     from stable_baselines3.common.vec_env import VecNormalize
@@ -144,6 +148,7 @@ def warm_start(model, env, env_id: str, spec: dict, seed: int, env_kwargs: dict,
     # from the reference's start: the analytic agents count time from the episode start
     kwargs = {**env_kwargs, "random_start_time": False}
     fill = hasattr(model, "replay_buffer") and bool(opts["fill_buffer"])
+    log(f"warm start: collecting {int(opts['timesteps'])} samples from {opts['agent']}")
     obs, act, executed, returns, known, *demo = collect(
         opts["agent"], env_id, env.num_envs, opts["timesteps"], float(opts["action_noise"]),
         seed, gamma, kwargs, max_episode_steps, transitions=fill, frame_stack=frame_stack)

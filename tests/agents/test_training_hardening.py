@@ -93,10 +93,10 @@ def test_ctrl_c_during_the_warm_start_saves_and_says_how_to_resume(tmp_path):
                              "pretrain.epochs=1"], cwd=ROOT, stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True,
                             preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
-    deadline = time.time() + 120
-    while not (run / "meta.json").is_file() and time.time() < deadline:
-        time.sleep(0.2)
-    time.sleep(6.0)  # inside the warm start's data collection (4 M samples: minutes)
+    for line in proc.stdout:  # the warm start says when it begins collecting
+        if line.startswith("warm start: collecting"):
+            break
+    time.sleep(0.5)  # inside its data collection (4 M samples: minutes)
     proc.send_signal(signal.SIGINT)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err[-2000:]
