@@ -71,10 +71,6 @@ quad_env/Maneuver-v1:
   n_timesteps: !!float 1.5e7
   learning_rate: lin_1e-3
   gamma: 0.995
-  # the advantage over the last second: a touchdown's speed is made over the descent before it
-  # (gamma lambda per step: at 0.95 an advantage halves in 12 steps, at 0.98 in 27): seeds 1 / 2 landed 70 / 76 % at 0.95,
-  # 82 / 82 % at 0.98 (docs/training.md)
-  gae_lambda: 0.98
   max_episode_steps: 1000  # evaluated over the full 60 s from t = 0
   env_kwargs: {profile: perturbed, random_start_time: 0.5, max_pos_err: 1.0,
                guided_start_fraction: 0.5, takeoff_weight: 3.0, heading_weight: 1.0,
