@@ -7,6 +7,8 @@ for both ends the process at once, with no `finally` and nothing saved.
 script then exits with `exit_code(exc)`: 128 + the signal's number (143 for SIGTERM, 129 for
 SIGHUP; Ctrl-C: 130), as a shell reports a process ended by it. Further signals while the first
 is being handled are ignored, so that a scheduler's repeated SIGTERM does not interrupt the save.
+SIGINT itself raises KeyboardInterrupt even where the process started with it ignored (a shell
+script's `cmd &` does that): Python then installs no handler of its own.
 """
 
 from __future__ import annotations
@@ -37,11 +39,13 @@ def _raise(signum, frame):
 
 
 def handle_signals() -> None:
-    """SIGTERM and SIGHUP raise `Terminated` in the main thread (no-op in other threads)."""
+    """SIGTERM and SIGHUP raise `Terminated`, SIGINT KeyboardInterrupt, in the main thread
+    (no-op in other threads)."""
     global _stopping
     if threading.current_thread() is not threading.main_thread():
         return
     _stopping = False
+    signal.signal(signal.SIGINT, signal.default_int_handler)
     for s in _SIGNALS:
         signal.signal(s, _raise)
 

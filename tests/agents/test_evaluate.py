@@ -244,6 +244,8 @@ def test_every_flag_of_both_scripts_has_help():
 
 
 def test_ctrl_c_keeps_the_groups_that_finished(tmp_path):
+    """(Started with SIGINT ignored, as a shell script's `cmd &` starts it: Python then installs
+    no handler of its own, and evaluate.py must.)"""
     import signal
     import time
 
@@ -252,7 +254,8 @@ def test_ctrl_c_keeps_the_groups_that_finished(tmp_path):
                              "--agent", "feedback", "feedforward", "--profile", "perturbed",
                              "--episodes", "2", "--record", "none", "--no-plots", "--out",
                              str(out)], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
     deadline = time.time() + 300
     while not (out / "results.json").is_file() and time.time() < deadline:
         time.sleep(0.2)
