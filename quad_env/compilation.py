@@ -36,7 +36,7 @@ import numba
 from numba import njit
 from numba.core.caching import _CacheLocator
 
-from .files import replace_via
+from .files import replace_via, writable_folder
 
 _STRICT = dict(cache=True, error_model="numpy")
 jit = njit(**_STRICT)  # functions that allocate (reference counting on)
@@ -57,15 +57,6 @@ PACKAGE = Path(__file__).resolve().parent
 SOURCES_DIGEST_FILE = "numba_sources.sha256"  # in the package's __pycache__
 COMPILE_SECONDS = "10 to 30 s"  # a cold start measured 13 to 14 s here (bench_cold_start.py)
 _announced: set[str] = set()
-
-
-def _writable(folder: Path) -> bool:
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=folder).close()
-        return True
-    except OSError:
-        return False
 
 
 def _user_wide_cache() -> Path:
@@ -128,12 +119,12 @@ def configure_cache() -> None:
     if numba.config.CACHE_DIR:  # the user chose (NUMBA_CACHE_DIR)
         return
     folders = sorted({p.parent for p in PACKAGE.rglob("*.py")})
-    if all(_writable(f / "__pycache__") for f in folders):
+    if all(writable_folder(f / "__pycache__") for f in folders):
         _drop_stale(folders)
         return
     shipped = _shipped()
     user = _user_wide_cache()
-    if _writable(user):
+    if writable_folder(user):
         _copy_into(user, shipped)
         return
     tmp = Path(tempfile.mkdtemp(prefix="quad_env-numba-"))

@@ -6,11 +6,23 @@ from __future__ import annotations
 
 import os
 import shutil
+import tempfile
 from pathlib import Path
 
 
 class WriteError(OSError):
     """A file that could not be written (full disk, I/O error, no permission)."""
+
+
+def writable_folder(folder: Path) -> bool:
+    """Whether `folder` exists or can be made, and takes a file (tried, not inferred from its
+    mode: root, read-only mounts)."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        tempfile.TemporaryFile(dir=folder).close()
+        return True
+    except OSError:
+        return False
 
 
 def free_space(path: str | Path) -> int | None:

@@ -117,17 +117,19 @@ class StepTable:
     def __init__(self, fn, chunk: int = 256):
         self.fn, self.chunk, self.parts = fn, chunk, {}
 
+    def _part(self, c: int) -> dict[str, np.ndarray]:
+        if c not in self.parts:
+            self.parts[c] = self.fn(np.arange(c * self.chunk, (c + 1) * self.chunk))
+        return self.parts[c]
+
     def __call__(self, k: np.ndarray) -> dict[str, np.ndarray]:
         k = np.asarray(k, dtype=np.int64)
         ci = k // self.chunk
         c0 = int(ci[0])
         if (ci == c0).all():  # one chunk (one vehicle, or a batch in step): rows of it
-            if c0 not in self.parts:
-                self.parts[c0] = self.fn(np.arange(c0 * self.chunk, (c0 + 1) * self.chunk))
-            return {key: v[k - c0 * self.chunk] for key, v in self.parts[c0].items()}
+            return {key: v[k - c0 * self.chunk] for key, v in self._part(c0).items()}
         for c in np.unique(ci):
-            if c not in self.parts:
-                self.parts[c] = self.fn(np.arange(c * self.chunk, (c + 1) * self.chunk))
+            self._part(int(c))
         first = self.parts[ci[0]]
         out = {key: np.empty((len(k),) + v.shape[1:]) for key, v in first.items()}
         for c in np.unique(ci):

@@ -4,10 +4,10 @@ JAX port with the same API (the `sbx` extra). One place names each class and act
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 from quad_env.extras import require
+from quad_env.files import writable_folder
 
 from agents.learned.activations import ACTIVATIONS
 
@@ -32,10 +32,7 @@ def jax_compile_cache() -> None:
     if "JAX_COMPILATION_CACHE_DIR" in os.environ:
         return
     folder = jax_cache_dir()
-    try:
-        folder.mkdir(parents=True, exist_ok=True)
-        tempfile.TemporaryFile(dir=folder).close()
-    except OSError:
+    if not writable_folder(folder):
         return
     os.environ["JAX_COMPILATION_CACHE_DIR"] = str(folder)
     os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "0")

@@ -6,7 +6,11 @@ train.py, resumed, loaded and evaluated: the tiny SAC run of test_training.py.)"
 from __future__ import annotations
 
 import importlib.util
+import os
 import re
+import subprocess
+import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -108,7 +112,6 @@ def test_a_shipped_sbx_policy_without_the_extra_names_it(monkeypatch):
         load_agent("sac", HOVER)  # the shipped SAC Hover policy trains on sbx
 
 
-
 JIT_ONCE = ("import sys; sys.path.insert(0, {root!r}); from agents.training.backends import "
             "jax_compile_cache; jax_compile_cache(); import jax; "
             "jax.jit(lambda x: (x * 3.0).sum())(jax.numpy.ones(5)).block_until_ready(); "
@@ -117,8 +120,6 @@ JIT_ONCE = ("import sys; sys.path.insert(0, {root!r}); from agents.training.back
 
 def test_the_jax_cache_goes_to_the_users_cache_folder_unless_one_is_named_or_unwritable(
         tmp_path, monkeypatch):
-    import os
-
     from agents.training import backends
 
     for var in ("JAX_COMPILATION_CACHE_DIR", "JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS",
@@ -149,11 +150,6 @@ def test_the_jax_cache_goes_to_the_users_cache_folder_unless_one_is_named_or_unw
 def test_a_process_loads_what_an_earlier_one_compiled(tmp_path):
     """What JAX does with that setting: the first process writes its entries, the next finds
     them and writes none."""
-    import os
-    import subprocess
-    import sys
-    from pathlib import Path
-
     root = str(Path(__file__).resolve().parents[2])
     env = {k: v for k, v in os.environ.items() if not k.startswith("JAX_")}
     env["XDG_CACHE_HOME"] = str(tmp_path)
