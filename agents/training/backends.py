@@ -49,8 +49,8 @@ def check(algo: str, backend: str) -> None:
 
 def algo_class(algo: str, backend: str = "sb3", smoothness: dict | None = None):
     """The class that trains `algo` with `backend` (ValueError for a pair not offered); with
-    `smoothness` ({weight, sigma}; sbx) the one with CAPS's term in its actor loss
-    (`agents.training.smooth`)."""
+    `smoothness` ({weight, sigma}; sbx's SAC and TD3, SB3's PPO) the one with CAPS's term in
+    its actor loss (`agents.training.smooth`)."""
     check(algo, backend)
     if backend == "sbx":
         require("sbx", "backend sbx")
@@ -64,7 +64,11 @@ def algo_class(algo: str, backend: str = "sb3", smoothness: dict | None = None):
 
         return {"sac": sbx.SAC, "td3": sbx.TD3}[algo]
     if smoothness:
-        raise ValueError(f"smoothness needs backend 'sbx', got {backend!r}")
+        if algo != "ppo":
+            raise ValueError(f"smoothness for {algo!r} needs backend 'sbx', got {backend!r}")
+        from .smooth import smooth_ppo_class
+
+        return smooth_ppo_class(**smoothness)
     import stable_baselines3 as sb3
 
     return {"ppo": sb3.PPO, "sac": sb3.SAC, "td3": sb3.TD3}[algo]

@@ -43,7 +43,7 @@ BLOCK_KEYS = {
     "actor_average": ((int, float), "env steps the actor's weights are averaged over "
                                     "(evaluations and best/ use the average; sac, td3)"),
     "smoothness": ((dict,), "CAPS's spatial term in the actor loss, keys in SMOOTHNESS_KEYS "
-                            "(agents/training/smooth.py; backend sbx, sac or td3)"),
+                            "(agents/training/smooth.py; sbx's sac, td3, sb3's ppo)"),
     "backend": ((str,), "the learner library: sb3 (default) or sbx (JAX; sac, td3)"),
 }
 NOISE_TYPES = ("normal", "ornstein-uhlenbeck")  # (agents.training.build.action_noise)
@@ -288,7 +288,8 @@ def _check_pretrain(spec: dict | None, where: str) -> None:
 
 
 def _check_smoothing(block: dict, algo: str, backend: str, where: str) -> None:
-    """actor_average (sac, td3) and smoothness (sbx's sac, td3: weight, sigma >= 0)."""
+    """actor_average (sac, td3) and smoothness (sbx's sac, td3 or sb3's ppo: weight,
+    sigma >= 0)."""
     if "actor_average" in block:
         if algo == "ppo":
             raise ConfigError(f"{where}: actor_average averages an off-policy actor (sac, "
@@ -299,9 +300,9 @@ def _check_smoothing(block: dict, algo: str, backend: str, where: str) -> None:
     spec = block.get("smoothness")
     if spec is None:
         return
-    if backend != "sbx" or algo == "ppo":
-        raise ConfigError(f"{where}: smoothness needs backend 'sbx' and sac or td3, got "
-                          f"backend {backend!r}, algo {algo!r}")
+    if (backend == "sbx") == (algo == "ppo"):
+        raise ConfigError(f"{where}: smoothness needs backend 'sbx' with sac or td3, or "
+                          f"backend 'sb3' with ppo, got backend {backend!r}, algo {algo!r}")
     if not set(SMOOTHNESS_REQUIRED) <= set(spec) <= set(SMOOTHNESS_KEYS):
         optional = sorted(set(SMOOTHNESS_KEYS) - set(SMOOTHNESS_REQUIRED))
         raise ConfigError(f"{where}: smoothness takes the keys {sorted(SMOOTHNESS_REQUIRED)} "

@@ -1,4 +1,5 @@
-"""Smooth policies: CAPS's spatial term added to the actor loss of sbx's SAC and TD3.
+"""Smooth policies: CAPS's spatial term added to the actor loss of sbx's SAC and TD3, and to
+SB3's PPO loss.
 
 (Mysore et al. 2021, "Regularizing action policies for smooth control".) The actor's
 deterministic action at an observation and at that observation plus Gaussian noise should agree:
@@ -10,9 +11,15 @@ sensors' noise with rotor commands swinging step to step. With a `mask` (the env
 `sensor_entries`) only the entries the sensors' noise enters are moved: the policy stays free
 to answer the noise-free ones (attitude, rotors, phase, the moving average of the error) with
 high gains.
+
+PPO (torch) takes the term through its policy's `evaluate_actions`, which its `train` calls once
+per minibatch: the values come back unchanged, carrying the term's gradient (`_WithGradient`),
+so that the one `loss.backward()` adds it before the gradient is clipped.
 """
 
 from __future__ import annotations
+
+import torch
 
 
 def smooth_class(algo: str, weight: float, sigma: float, mask=None):
@@ -71,3 +78,47 @@ def perturbed(observations, key, scale):
     import jax
 
     return observations + scale * jax.random.normal(key, observations.shape)
+
+
+def smooth_ppo_class(weight: float, sigma: float, mask=None):
+    """SB3's PPO with the spatial smoothness term of `weight` at noise `sigma` on the
+    observation entries where `mask` (one per entry) is true, or all."""
+    from stable_baselines3 import PPO
+
+    class SmoothPPO(PPO):
+        def _setup_model(self):
+            super()._setup_model()
+            policy, evaluate = self.policy, self.policy.evaluate_actions
+            scale = torch.full((self.observation_space.shape[0],), float(sigma))
+            if mask is not None:
+                scale = scale * torch.as_tensor(mask, dtype=torch.float32)
+
+            def evaluate_smooth(obs, actions):
+                values, log_prob, entropy = evaluate(obs, actions)
+                term = weight * ((ppo_mean(policy, obs) - ppo_mean(policy, obs + scale
+                                  * torch.randn_like(obs))) ** 2).sum(-1).mean()
+                return _WithGradient.apply(values, term), log_prob, entropy
+
+            policy.evaluate_actions = evaluate_smooth
+
+    return SmoothPPO
+
+
+def ppo_mean(policy, obs):
+    """The deterministic action (the Gaussian's mean) of an SB3 ActorCriticPolicy at `obs`."""
+    features = policy.extract_features(obs, policy.pi_features_extractor)
+    return policy.action_net(policy.mlp_extractor.forward_actor(features))
+
+
+
+class _WithGradient(torch.autograd.Function):
+    """`x` unchanged; the backward pass also runs through the scalar `term` with gradient 1,
+    whatever reaches `x`: the gradient of (loss + term) where only the loss is written out."""
+
+    @staticmethod
+    def forward(ctx, x, term):
+        return x.clone()
+
+    @staticmethod
+    def backward(ctx, grad):
+        return grad, torch.ones((), dtype=grad.dtype)

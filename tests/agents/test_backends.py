@@ -23,6 +23,8 @@ HOVER = "quad_env/Hover-v1"
 def test_configs_name_a_backend_and_what_it_does_not_take_is_refused(tmp_path):
     block = {"policy": "MlpPolicy", "n_envs": 2, "n_timesteps": 10}
     assert cfg.backend_of(cfg.validate(dict(block), "sac", HOVER, "t")) == "sb3"
+    smooth = {"smoothness": {"weight": 1.0, "sigma": 0.1, "inputs": "sensors"}}
+    assert cfg.validate(dict(block, **smooth), "ppo", HOVER, "t")["smoothness"]["weight"] == 1.0
     bad = [({"backend": "jax"}, "sac", "backend must be one of"),
            ({"backend": "sbx"}, "ppo", "trains ['sac', 'td3'], not 'ppo'"),
            ({"backend": "sbx", "pretrain": {"agent": "feedback"}}, "sac", "'pretrain'"),
@@ -31,7 +33,8 @@ def test_configs_name_a_backend_and_what_it_does_not_take_is_refused(tmp_path):
            ({"backend": "sbx", "policy_kwargs": {"optimizer_kwargs": {"fused": True}}}, "td3",
             "policy_kwargs.optimizer_kwargs' (backend sbx)"),
            ({"smoothness": {"weight": 1.0, "sigma": 0.1}}, "sac",
-            "smoothness needs backend 'sbx' and sac or td3, got backend 'sb3'"),
+            "smoothness needs backend 'sbx' with sac or td3, or backend 'sb3' with ppo, got "
+            "backend 'sb3', algo 'sac'"),
            ({"backend": "sbx", "smoothness": {"weight": 1.0}}, "sac",
             "smoothness takes the keys ['sigma', 'weight'] and optionally 'inputs', got "
             "['weight']"),

@@ -1,5 +1,6 @@
-"""The off-policy recipe's two smoothing parts: the moving average of the actor's weights
-(`ActorAverage`, SB3 and sbx) and CAPS's spatial term in sbx's actor losses (`smooth_class`).
+"""The smoothing parts: the moving average of the actor's weights (`ActorAverage`, SB3 and
+sbx), CAPS's spatial term in sbx's actor losses (`smooth_class`) and in SB3's PPO loss
+(`smooth_ppo_class`).
 (Both through train.py, resumed: the tiny SAC run of test_training.py.)"""
 
 from __future__ import annotations
@@ -160,3 +161,83 @@ def test_a_masked_term_moves_the_masked_entries_only():
     for a, b in zip(plain, none_marked, strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-5, atol=1e-7)
     assert any(not np.allclose(a, b) for a, b in zip(plain, half, strict=True))
+
+
+def test_the_injected_term_adds_its_gradient_to_whatever_reaches_the_values():
+    """`_WithGradient`: values unchanged; one backward of a loss of them gives the gradient of
+    loss + term, exactly, whatever the loss."""
+    import torch
+
+    from agents.training.smooth import _WithGradient
+
+    torch.manual_seed(0)
+    net, x = torch.nn.Linear(5, 3), torch.randn(7, 5)
+    for loss_of in (lambda v: (v ** 2).mean(), lambda v: 0.0 * v.sum(), lambda v: v[0, 0]):
+        term = 3.0 * (net(x) - net(x + 0.1)).pow(2).sum()
+        values = net(x) * 2.0
+        net.zero_grad()
+        out = _WithGradient.apply(values, term)
+        assert torch.equal(out, values)
+        loss_of(out).backward()
+        injected = [p.grad.clone() for p in net.parameters()]
+        net.zero_grad()
+        (loss_of(net(x) * 2.0) + 3.0 * (net(x) - net(x + 0.1)).pow(2).sum()).backward()
+        for a, p in zip(injected, net.parameters(), strict=True):
+            torch.testing.assert_close(a, p.grad, rtol=1e-6, atol=1e-7)
+
+
+@pytest.mark.parametrize("masked", [False, True])
+def test_ppo_with_the_term_answers_sensor_noise_less(masked):
+    """SB3's PPO with the term (`smooth_ppo_class`) on the same rollouts as without it: its
+    deterministic action moves less under noise of sigma on the entries the mask marks, and
+    with nothing marked it trains to the same weights as PPO."""
+    import torch
+
+    from agents.training.smooth import ppo_mean, smooth_ppo_class
+
+    sigma = 0.3
+    mask = np.arange(30) < 15 if masked else None
+    probe_rng = np.random.default_rng(2)
+    obs = torch.as_tensor(np.random.default_rng(1).normal(size=(512, 30)), dtype=torch.float32)
+    noise = sigma * probe_rng.normal(size=obs.shape) * (mask if masked else 1.0)
+    probe = obs + torch.as_tensor(noise, dtype=torch.float32)
+
+    def trained(weight, m):
+        model = smooth_ppo_class(weight, sigma, m)(
+            "MlpPolicy", SB3VecEnv.make(HOVER, 4), seed=1, n_steps=64, batch_size=64,
+            n_epochs=4, learning_rate=1e-3, device="cpu", policy_kwargs={"net_arch": [32, 32]})
+        model.learn(512)
+        return model.policy
+
+    def gap(policy):
+        with torch.no_grad():
+            return float(((ppo_mean(policy, obs) - ppo_mean(policy, probe)) ** 2).sum(-1).mean())
+
+    plain, smooth = trained(0.0, mask), trained(1000.0, mask)
+    assert gap(smooth) < 0.5 * gap(plain), (gap(smooth), gap(plain))
+    if masked:
+        none_marked = trained(1000.0, np.zeros(30, bool))
+        for a, b in zip(plain.parameters(), none_marked.parameters(), strict=True):
+            torch.testing.assert_close(a, b)
+
+
+def test_a_saved_smooth_ppo_loads_with_its_term(tmp_path):
+    """A resumed run (`klass.load`) trains with the term again: through the values, which the
+    actor's head does not compute, its gradient reaches that head; for PPO's plain load it
+    does not."""
+    import torch
+    from stable_baselines3 import PPO
+
+    from agents.training.smooth import smooth_ppo_class
+
+    klass = smooth_ppo_class(10.0, 0.3)
+    klass("MlpPolicy", SB3VecEnv.make(HOVER, 2), seed=1, n_steps=8, batch_size=8,
+          device="cpu").save(tmp_path / "model.zip")
+    obs = torch.as_tensor(np.random.default_rng(1).normal(size=(16, 30)), dtype=torch.float32)
+    for cls, reaches in ((klass, True), (PPO, False)):
+        policy = cls.load(tmp_path / "model.zip", env=SB3VecEnv.make(HOVER, 2),
+                          device="cpu").policy
+        values, _, _ = policy.evaluate_actions(obs, torch.zeros(16, 4))
+        values.sum().backward()
+        grad = policy.action_net.weight.grad
+        assert (grad is not None and bool(grad.abs().sum() > 0)) == reaches, cls
