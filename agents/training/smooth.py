@@ -106,9 +106,7 @@ def smooth_ppo_class(weight: float, sigma: float, mask=None):
 
 def ppo_mean(policy, obs):
     """The deterministic action (the Gaussian's mean) of an SB3 ActorCriticPolicy at `obs`."""
-    features = policy.extract_features(obs, policy.pi_features_extractor)
-    return policy.action_net(policy.mlp_extractor.forward_actor(features))
-
+    return policy.get_distribution(obs).distribution.mean
 
 
 class _WithGradient(torch.autograd.Function):
